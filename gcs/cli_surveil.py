@@ -1,0 +1,172 @@
+"""``uavcoord surveil``: the border surveillance plan of a team (SPEC 5 and 9; thesis Chapter 4).
+
+Vehicle i is the i-th value of ``--vmax`` / ``--sensor`` (``--vmin`` may be one value for all).
+A vehicle is faulty when its v_max or sensor range is below nominal (by default the largest
+value given; ``--vmax-nominal`` / ``--sensor-nominal`` override).  Prints, for the chosen
+``--split``, the thesis's columns (alpha, v, min J_sm, J_fuel, t_s) per vehicle and team, then
+the team costs and completion times of the whole team and the healthy team under the equal and
+the balanced split side by side, with the choice per alpha.  ``--json`` prints SPEC 9's object
+(:func:`planner.surveillance.surveillance_table`) with full-precision numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+from gcs.errors import UsageError
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--vmin", default="89", help="minimum speed(s), m/s: one value or a comma list (default 89)")
+    parser.add_argument("--vmax", required=True, help="maximum speeds, m/s, comma list, one per vehicle")
+    parser.add_argument("--sensor", required=True, help="sensor ranges, m, comma list, one per vehicle")
+    parser.add_argument("--length-km", type=float, default=60.0, help="region length LRA, km (default 60)")
+    parser.add_argument("--width-km", type=float, default=10.0, help="region width WRA, km (default 10)")
+    parser.add_argument("--split", choices=("equal", "balanced"), default="equal", help="region division (default equal)")
+    parser.add_argument(
+        "--speed-rule",
+        choices=("least", "thesis"),
+        default="least",
+        help="least: grid speed of least J_sm (SPEC 5); thesis: slowest speed tying the minimum at 0.01 "
+        "(reproduces the thesis's printed v, fuel and time)",
+    )
+    parser.add_argument("--vmax-nominal", type=float, default=None, help="nominal v_max, m/s (default: largest --vmax)")
+    parser.add_argument("--sensor-nominal", type=float, default=None, help="nominal sensor range, m (default: largest --sensor)")
+    parser.add_argument("--json", action="store_true", help="print SPEC 9's JSON object")
+
+
+def _floats(text: str, name: str) -> list[float]:
+    parts = [p.strip() for p in str(text).split(",")]
+    if not parts or any(p == "" for p in parts):
+        raise UsageError(f"surveil: {name}: expected a comma-separated list of numbers, got {text!r}")
+    out = []
+    for p in parts:
+        try:
+            x = float(p)
+        except ValueError:
+            raise UsageError(f"surveil: {name}: {p!r} is not a number") from None
+        if not math.isfinite(x):
+            raise UsageError(f"surveil: {name}: {p!r} is not a finite number")
+        out.append(x)
+    return out
+
+
+def _vehicles(args):
+    from planner.surveillance import SurveyVehicle
+
+    vmax = _floats(args.vmax, "--vmax")
+    sensor = _floats(args.sensor, "--sensor")
+    vmin = _floats(args.vmin, "--vmin")
+    n = len(vmax)
+    if len(sensor) != n:
+        raise UsageError(f"surveil: --sensor has {len(sensor)} values but --vmax has {n}; give one per vehicle")
+    if len(vmin) == 1:
+        vmin = vmin * n
+    elif len(vmin) != n:
+        raise UsageError(f"surveil: --vmin has {len(vmin)} values; give one for all or one per vehicle ({n})")
+    for name, vals in (("--vmin", vmin), ("--vmax", vmax), ("--sensor", sensor)):
+        bad = [x for x in vals if not x > 0]
+        if bad:
+            raise UsageError(f"surveil: {name}: values must be > 0, got {bad[0]:g}")
+    for i, (lo, hi) in enumerate(zip(vmin, vmax), start=1):
+        if lo > hi:
+            raise UsageError(f"surveil: vehicle {i}: v_min {lo:g} m/s > v_max {hi:g} m/s")
+    vnom = max(vmax) if args.vmax_nominal is None else args.vmax_nominal
+    snom = max(sensor) if args.sensor_nominal is None else args.sensor_nominal
+    if not (math.isfinite(vnom) and vnom > 0 and math.isfinite(snom) and snom > 0):
+        raise UsageError("surveil: --vmax-nominal and --sensor-nominal must be > 0")
+    if max(vmax) > vnom:
+        raise UsageError(f"surveil: --vmax {max(vmax):g} m/s exceeds the nominal v_max {vnom:g} m/s")
+    if max(sensor) > snom:
+        raise UsageError(f"surveil: --sensor {max(sensor):g} m exceeds the nominal sensor range {snom:g} m")
+    return [SurveyVehicle(i, lo, hi, sr, vnom, snom) for i, (lo, hi, sr) in enumerate(zip(vmin, vmax, sensor), start=1)]
+
+
+def _region(args):
+    from shapely.geometry import box
+
+    for name, x in (("--length-km", args.length_km), ("--width-km", args.width_km)):
+        if not (math.isfinite(x) and x > 0):
+            raise UsageError(f"surveil: {name} must be > 0, got {x:g}")
+    return box(0.0, 0.0, args.length_km, args.width_km)
+
+
+def run(args) -> int:
+    from planner.surveillance import surveillance_table
+
+    vehicles = _vehicles(args)
+    region = _region(args)
+    try:
+        tables = {
+            split: surveillance_table(region, vehicles, split=split, speed_rule=args.speed_rule)
+            for split in ((args.split,) if args.json else ("equal", "balanced"))
+        }
+    except ValueError as exc:
+        raise UsageError(f"surveil: {exc}") from None
+    if args.json:
+        print(json.dumps(tables[args.split]))
+        return 0
+    _print_tables(args, vehicles, tables)
+    return 0
+
+
+def _print_tables(args, vehicles, tables) -> None:
+    from rich import box
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    main = tables[args.split]
+    by_id = {v.id: v for v in vehicles}
+    console.print(
+        f"[bold]Surveillance[/bold] of a {args.length_km:g} km x {args.width_km:g} km region, "
+        f"split [bold]{args.split}[/bold], speed rule {args.speed_rule}"
+    )
+    for team in main["teams"]:
+        label = "whole team" if len(team["members"]) == len(vehicles) else "healthy team"
+        for veh in team["vehicles"]:
+            v = by_id[veh["id"]]
+            state = "faulty" if v.faulty else "healthy"
+            strip = (
+                f"strip {veh['strip_length_km']:.4g} km, D {veh['distance_km']:.6g} km"
+                if veh["strip_length_km"] is not None
+                else "strip per alpha"
+            )
+            t = Table(
+                title=f"{label} {team['members']}: UAV{v.id} ({state}, v {v.v_min_mps:g}-{v.v_max_mps:g} m/s, "
+                f"SR {v.sensor_range_m:g} m, {strip})"
+            )
+            for col in ("alpha", "v (m/s)", "min J_sm", "J_fuel (km^3/s^2)", "t_s (h)"):
+                t.add_column(col, justify="right")
+            if veh["strip_length_km"] is None:
+                t.add_column("strip (km)", justify="right")
+            for r in veh["rows"]:
+                cells = [f"{r['alpha']:.1f}", f"{r['v']:g}", f"{r['cost']:.4f}", f"{r['fuel']:.4g}", f"{r['time_h']:.4g}"]
+                if veh["strip_length_km"] is None:
+                    cells.append(f"{r['strip_length_km']:.4g}")
+                t.add_row(*cells)
+            console.print(t)
+    teams_eq = tables["equal"]["teams"]
+    names = ["all" if len(t["members"]) == len(vehicles) else "hlth" for t in teams_eq]
+    legend = ", ".join(f"{n} = {t['members']}" for n, t in zip(names, teams_eq))
+    cmp = Table(
+        title="Team cost J (4.1) and completion h (slowest member, hours)",
+        caption=f"{legend.replace('healthy', 'hlth')}; eq = equal strips (thesis), bal = balanced strips; flies: cheaper team, {args.split} split",
+        box=box.SIMPLE_HEAD,
+        padding=(0, 1),
+    )
+    cmp.add_column("alpha", justify="right")
+    for split in ("equal", "balanced"):
+        for n in names:
+            cmp.add_column(f"{split[:3] if split == 'balanced' else 'eq'} {n}\nJ", justify="right", min_width=6)
+            cmp.add_column("\nh", justify="right", min_width=4)
+    cmp.add_column("flies", justify="left")
+    for k, alpha in enumerate(main["alphas"]):
+        cells = [f"{alpha:.1f}"]
+        for split in ("equal", "balanced"):
+            for team in tables[split]["teams"]:
+                cells += [f"{team['team_cost'][k]:.2f}", f"{team['completion_h'][k]:.2f}"]
+        cells.append(",".join(str(m) for m in main["choice"][k]["members"]))
+        cmp.add_row(*cells)
+    console.print(cmp)
