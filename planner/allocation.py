@@ -1,0 +1,126 @@
+"""Resource allocation: which sub-team engages (thesis Section 3.4.2, eq. 3.20; SPEC 4.6).
+
+Rule: the largest team whose members have a common arrival window (3.17) engages; among
+teams of that size the one with the lowest minimum mission cost
+
+    J_mission(theta) = (1 - lambda) J_team(theta) + lambda tau theta        (3.20)
+
+and the flown team ETA is that team's argmin of (3.20) (thesis: "the team ETA value is
+selected to correlate with the minimum value of the mission cost", Fig. 3.18).  For each
+candidate both optima are recorded: the 3.19 optimum (least team cost) and the 3.20 one.
+
+tau = mean J_team / mean T_s.  ``tau="own"`` (default): the continuous means over each
+team's own window, tau_T = int_W J_team / int_W theta; this reading reproduces the
+thesis's 0.7268 (pair 1-2) and 0.7313 (pair 2-3) for Table 3.8 / Fig. 3.18-3.19 (a 1 s grid
+of theta gives 0.7273 / 0.7318 instead).  ``tau="shared"``: one tau for all candidate
+teams, pooled over their windows: sum_T int_W_T J_T / sum_T int_W_T theta.
+
+Candidate teams:
+* ``enumerate``: all subsets, largest size first (2^N; for a few vehicles);
+* ``sweep``: a sweep over theta.  The feasible set F(theta) (vehicles whose arrival set
+  holds theta) is constant between consecutive piece endpoints, so testing every endpoint
+  and every midpoint finds every distinct F(theta).  A team S of the largest size m with a
+  common window contains some theta, so S is a subset of F(theta) with |F(theta)| <= m,
+  i.e. S = F(theta): the candidates are exactly the distinct feasible sets of maximal
+  size.  Cost O(N P) test points x O(N P) each - polynomial, not 2^N.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+from planner.coordination import CoordinationFunction, Optimum, team_optimum, team_window, window_integrals
+
+__all__ = ["TeamEvaluation", "Allocation", "candidate_teams", "evaluate_team", "allocate", "mission_tau"]
+
+
+@dataclass(frozen=True)
+class TeamEvaluation:
+    members: tuple[int, ...]
+    windows_s: tuple[tuple[float, float], ...]
+    eta_team_s: float  # 3.19 argmin
+    team_cost: float  # 3.19 minimum
+    eta_mission_s: float  # 3.20 argmin
+    mission_cost: float  # 3.20 minimum
+    team_cost_at_mission_eta: float
+    tau: float
+
+
+@dataclass(frozen=True)
+class Allocation:
+    chosen: TeamEvaluation
+    candidates: tuple[TeamEvaluation, ...]  # sorted by mission cost
+    method: str  # "enumerate" | "sweep"
+    tau_mode: str
+
+
+def candidate_teams(funcs: dict[int, CoordinationFunction], *, method: str = "auto") -> tuple[list[tuple[int, ...]], str]:
+    """The teams of the largest size that have a common window (sorted member tuples)."""
+    ids = sorted(funcs)
+    if not ids:
+        raise ValueError("expected at least one vehicle")
+    if method == "auto":
+        method = "enumerate" if len(ids) <= 8 else "sweep"
+    if method == "enumerate":
+        for m in range(len(ids), 0, -1):
+            teams = [t for t in combinations(ids, m) if team_window([funcs[i] for i in t])]
+            if teams:
+                return teams, method
+        raise AssertionError("a single vehicle always has a window")
+    if method != "sweep":
+        raise ValueError(f"method must be 'auto', 'enumerate' or 'sweep', got {method!r}")
+    ends = np.unique(np.concatenate([np.concatenate([funcs[i].theta_lo_s, funcs[i].theta_hi_s]) for i in ids]))
+    pts = np.concatenate([ends, 0.5 * (ends[:-1] + ends[1:])])
+    feas = np.zeros((len(pts), len(ids)), dtype=bool)
+    for j, i in enumerate(ids):
+        f = funcs[i]
+        feas[:, j] = ((pts[:, None] >= f.theta_lo_s) & (pts[:, None] <= f.theta_hi_s)).any(axis=1)
+    count = feas.sum(axis=1)
+    rows = np.unique(feas[count == count.max()], axis=0)
+    teams = sorted(tuple(ids[j] for j in np.flatnonzero(r)) for r in rows)
+    return teams, method
+
+
+def mission_tau(funcs_by_team: list[list[CoordinationFunction]], windows: list) -> float:
+    """Pooled tau over several teams (``shared``); for one team it is that team's own tau."""
+    ij = it = 0.0
+    for fs, w in zip(funcs_by_team, windows):
+        a, b, _ = window_integrals(fs, w)
+        ij += a
+        it += b
+    return ij / it
+
+
+def evaluate_team(funcs: dict[int, CoordinationFunction], members, *, lam: float, tau: float | None = None) -> TeamEvaluation:
+    """3.19 and 3.20 optima of one team (tau=None: the team's own tau)."""
+    members = tuple(sorted(members))
+    fs = [funcs[i] for i in members]
+    w = team_window(fs)
+    if not w:
+        raise ValueError(f"team {members} has no common arrival window")
+    if not 0.0 <= lam <= 1.0:
+        raise ValueError(f"lambda must be in [0, 1], got {lam}")
+    if tau is None:
+        tau = mission_tau([fs], [w])
+    o19: Optimum = team_optimum(fs, w)
+    o20: Optimum = team_optimum(fs, w, scale=1.0 - lam, slope=lam * tau)
+    return TeamEvaluation(members=members, windows_s=w, eta_team_s=o19.theta_s, team_cost=o19.team_cost,
+                          eta_mission_s=o20.theta_s, mission_cost=o20.objective,
+                          team_cost_at_mission_eta=o20.team_cost, tau=float(tau))
+
+
+def allocate(funcs: dict[int, CoordinationFunction], *, lam: float, tau: str = "own", method: str = "auto") -> Allocation:
+    """Choose the engaging team: largest size with a window, then least mission cost (3.20)."""
+    if tau not in ("own", "shared"):
+        raise ValueError(f"tau must be 'own' or 'shared', got {tau!r}")
+    teams, used = candidate_teams(funcs, method=method)
+    shared = None
+    if tau == "shared":
+        fss = [[funcs[i] for i in t] for t in teams]
+        shared = mission_tau(fss, [team_window(fs) for fs in fss])
+    evals = [evaluate_team(funcs, t, lam=lam, tau=shared) for t in teams]
+    evals.sort(key=lambda e: (e.mission_cost, e.eta_mission_s, e.members))
+    return Allocation(chosen=evals[0], candidates=tuple(evals), method=used, tau_mode=tau)

@@ -1,0 +1,310 @@
+"""Best paths over a velocity range: methods ``thesis``, ``exact`` and ``envelope`` (SPEC 4.3).
+
+Cost of a path P at speed v (eqs. 3.11-3.14, v in km/s):
+J(P, v) = (1 - kappa) rho T_P / v + kappa v^2 L_P, with T_P, L_P sums of the stored
+per-edge T_e, L_e (:mod:`planner.threat_graph`).  Dividing by (1 - kappa) rho / v, the best
+path at v minimises T_P + mu L_P with mu = kappa v^3 / ((1 - kappa) rho): the best path as a
+function of v is the lower envelope of lines in mu.
+
+* ``thesis`` (Section 3.3): one shortest-path solve per velocity of the 1 m/s grid
+  v_min, v_min + 1, ... (v_max itself is added when it is not on the grid, so the arrival
+  set reaches L / v_max).  Dijkstra from the target by default, or the thesis's
+  Floyd-Warshall all-pairs solve per velocity (``solver="floyd-warshall"``, the baseline).
+  Consecutive grid velocities with the same best path form a band.
+* ``exact``: the paths best for some v are the supported points of the (T_P, L_P) Pareto
+  set; a dichotomic search (Aneja & Nair 1979 style) finds them with 2 m - 1 shortest-path
+  solves for m paths.  Band edges are where two paths cost the same:
+  v^3 = rho (1 - kappa) (T_a - T_b) / (kappa (L_b - L_a)).
+* ``envelope``: candidate paths from Yen's k shortest loopless paths
+  (scipy.sparse.csgraph.yen) at a few velocities plus the ``exact`` set; each is feasible
+  over the whole [v_min, v_max] (the lower envelope is taken in
+  :mod:`planner.coordination`).
+
+All solves run on the fixed graph from the target node (undirected graph); a vehicle's
+start is attached through its :class:`~planner.threat_graph.Join` edges.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_array
+from scipy.sparse.csgraph import dijkstra, floyd_warshall, yen
+
+from planner.threat_graph import Join, ThreatGraph
+
+__all__ = [
+    "PathInfo",
+    "PathBand",
+    "path_cost",
+    "velocity_grid_mps",
+    "TreeSolver",
+    "thesis_bands",
+    "exact_bands",
+    "envelope_candidates",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class PathInfo:
+    """A waypoint path from a start position to the target.
+
+    nodes: graph nodes after the start (last = target node); waypoints_km: (P, 2) with the
+    start first and the target last; length_km = L_P; exposure = T_P (km^-3, power-weighted,
+    without rho).
+    """
+
+    nodes: tuple[int, ...]
+    waypoints_km: np.ndarray
+    length_km: float
+    exposure: float
+
+    @property
+    def key(self) -> tuple[int, ...]:
+        return self.nodes
+
+
+@dataclass(frozen=True, eq=False)
+class PathBand:
+    """Best path over the velocity range [v_lo_mps, v_hi_mps]."""
+
+    v_lo_mps: float
+    v_hi_mps: float
+    path: PathInfo
+
+
+def path_cost(length_km, exposure, v_mps, *, kappa: float, rho: float):
+    """Eq. 3.12 for a path: (1 - kappa) rho T / v + kappa v^2 L, v in m/s (converted to km/s)."""
+    v = np.asarray(v_mps, dtype=float) / 1000.0
+    return (1.0 - kappa) * rho * np.asarray(exposure) / v + kappa * v**2 * np.asarray(length_km)
+
+
+def velocity_grid_mps(v_min_mps: float, v_max_mps: float) -> np.ndarray:
+    """The thesis's 1 m/s grid v_min, v_min + 1, ... <= v_max, plus v_max if off the grid."""
+    if not (0 < v_min_mps <= v_max_mps) or not math.isfinite(v_max_mps):
+        raise ValueError(f"expected 0 < v_min <= v_max, got {v_min_mps}, {v_max_mps}")
+    n = int(math.floor(v_max_mps - v_min_mps + 1e-9))
+    grid = v_min_mps + np.arange(n + 1, dtype=float)
+    if v_max_mps - grid[-1] > 1e-9:
+        grid = np.append(grid, v_max_mps)
+    return grid
+
+
+class TreeSolver:
+    """Shortest-path trees from the target on a fixed graph, cached per edge weighting."""
+
+    def __init__(self, graph: ThreatGraph):
+        self.graph = graph
+        self._cache: dict[tuple[float, float], tuple[np.ndarray, np.ndarray]] = {}
+        e = graph.edges
+        self._edge_id = {(int(a), int(b)): i for i, (a, b) in enumerate(e)}
+        self.solves = 0
+        self._csr = graph.csr(1.0, 1.0)  # fixed pattern; data overwritten per weighting
+        self._t = graph.exposure[graph._perm]
+        self._l = graph.length_km[graph._perm]
+
+    def tree(self, w_exposure: float, w_length: float) -> tuple[np.ndarray, np.ndarray]:
+        key = (float(w_exposure), float(w_length))
+        hit = self._cache.get(key)
+        if hit is None:
+            np.add(w_exposure * self._t, w_length * self._l, out=self._csr.data)
+            dist, pred = dijkstra(self._csr, directed=True, indices=self.graph.target_node,
+                                  return_predecessors=True)
+            self.solves += 1
+            hit = (dist, pred)
+            if len(self._cache) > 4096:
+                self._cache.clear()
+            self._cache[key] = hit
+        return hit
+
+    def edge_sums(self, nodes) -> tuple[float, float]:
+        """(L, T) summed over consecutive graph nodes."""
+        length = exposure = 0.0
+        for a, b in zip(nodes[:-1], nodes[1:]):
+            i = self._edge_id[(a, b) if a < b else (b, a)]
+            length += float(self.graph.length_km[i])
+            exposure += float(self.graph.exposure[i])
+        return length, exposure
+
+    def make_path(self, join: Join, j: int, nodes: tuple[int, ...]) -> PathInfo:
+        length, exposure = self.edge_sums(nodes)
+        wp = np.vstack([join.position_km[None, :], self.graph.vertices_km[list(nodes)]])
+        return PathInfo(nodes=nodes, waypoints_km=wp, length_km=length + float(join.length_km[j]),
+                        exposure=exposure + float(join.exposure[j]))
+
+    def best(self, join: Join, w_exposure: float, w_length: float) -> PathInfo:
+        """Least w_exposure * T + w_length * L path from the join's position to the target."""
+        dist, pred = self.tree(w_exposure, w_length)
+        first = dist[join.nodes] + w_exposure * join.exposure + w_length * join.length_km
+        j = int(np.argmin(first))
+        if not np.isfinite(first[j]):
+            raise ValueError(f"no path from {join.position_km.tolist()} to the target")
+        nodes = [int(join.nodes[j])]
+        while nodes[-1] != self.graph.target_node:
+            nodes.append(int(pred[nodes[-1]]))
+        return self.make_path(join, j, tuple(nodes))
+
+
+def _mu_of_v(v_mps, kappa: float, rho: float):
+    v = np.asarray(v_mps, dtype=float) / 1000.0
+    return kappa * v**3 / ((1.0 - kappa) * rho)
+
+
+def _v_of_mu(mu: float, kappa: float, rho: float) -> float:
+    return 1000.0 * float(np.cbrt(mu * (1.0 - kappa) * rho / kappa))
+
+
+def _weights(v_mps: float, kappa: float, rho: float) -> tuple[float, float]:
+    """Edge weights (on T, on L) proportional to eq. 3.11 at speed v."""
+    if (1.0 - kappa) * rho == 0.0:
+        return 0.0, 1.0
+    return 1.0, float(_mu_of_v(v_mps, kappa, rho))
+
+
+def _group_grid(grid: np.ndarray, paths: list[PathInfo]) -> list[PathBand]:
+    bands: list[PathBand] = []
+    start = 0
+    for i in range(1, len(grid) + 1):
+        if i == len(grid) or paths[i].key != paths[start].key:
+            bands.append(PathBand(float(grid[start]), float(grid[i - 1]), paths[start]))
+            start = i
+    return bands
+
+
+def thesis_bands(solver: TreeSolver, join: Join, v_min_mps: float, v_max_mps: float, *,
+                 kappa: float, rho: float) -> list[PathBand]:
+    """Thesis method with Dijkstra: best path per 1 m/s grid velocity, grouped into bands."""
+    grid = velocity_grid_mps(v_min_mps, v_max_mps)
+    paths = [solver.best(join, *_weights(v, kappa, rho)) for v in grid]
+    return _group_grid(grid, paths)
+
+
+def augmented_csr(graph: ThreatGraph, joins: list[Join], w_exposure: float, w_length: float) -> csr_array:
+    """The graph with each join's position as an extra node (index n_nodes + i): for
+    all-pairs (Floyd-Warshall) and Yen, which need the start inside the graph."""
+    n = graph.n_nodes
+    base = graph.csr(w_exposure, w_length).tocoo()
+    rows, cols, data = [base.row], [base.col], [base.data]
+    for i, j in enumerate(joins):
+        w = w_exposure * j.exposure + w_length * j.length_km
+        ok = np.isfinite(w)
+        s = np.full(ok.sum(), n + i)
+        rows += [s, j.nodes[ok]]
+        cols += [j.nodes[ok], s]
+        data += [w[ok], w[ok]]
+    m = n + len(joins)
+    g = csr_array((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m))
+    g.indices = g.indices.astype(np.int32)  # csgraph.yen wants 32-bit indices
+    g.indptr = g.indptr.astype(np.int32)
+    return g
+
+
+def thesis_bands_floyd_warshall(solver: TreeSolver, joins: list[Join], v_ranges_mps, *, kappa: float,
+                                rho: float) -> list[list[PathBand]]:
+    """Thesis method as printed: an all-pairs Floyd-Warshall solve per grid velocity on the
+    graph with every start inside it (the baseline of the benchmarks)."""
+    graph = solver.graph
+    n = graph.n_nodes
+    grids = [velocity_grid_mps(lo, hi) for lo, hi in v_ranges_mps]
+    vels = np.unique(np.concatenate(grids))
+    best: dict[float, list[PathInfo]] = {}
+    for v in vels:
+        a, b = _weights(float(v), kappa, rho)
+        _, pred = floyd_warshall(augmented_csr(graph, joins, a, b), directed=True, return_predecessors=True)
+        row = []
+        for i, join in enumerate(joins):
+            s = n + i
+            seq = [graph.target_node]
+            while seq[-1] != s:
+                p = int(pred[s, seq[-1]])
+                if p < 0:
+                    raise ValueError(f"no path from {join.position_km.tolist()} to the target")
+                seq.append(p)
+            nodes = tuple(reversed(seq[:-1]))
+            j = int(np.flatnonzero(join.nodes == nodes[0])[0])
+            row.append(solver.make_path(join, j, nodes))
+        best[float(v)] = row
+    return [_group_grid(g, [best[float(v)][i] for v in g]) for i, g in enumerate(grids)]
+
+
+def exact_bands(solver: TreeSolver, join: Join, v_min_mps: float, v_max_mps: float, *,
+                kappa: float, rho: float, rel_tol: float = 1e-12) -> list[PathBand]:
+    """Exact method: supported Pareto paths by dichotomic search, exact band edges."""
+    if not (0 < v_min_mps <= v_max_mps):
+        raise ValueError(f"expected 0 < v_min <= v_max, got {v_min_mps}, {v_max_mps}")
+    if (1.0 - kappa) * rho == 0.0 or kappa == 0.0:
+        p = solver.best(join, *((0.0, 1.0) if kappa > 0 else (1.0, 0.0)))
+        return [PathBand(float(v_min_mps), float(v_max_mps), p)]
+    mu_lo = float(_mu_of_v(v_min_mps, kappa, rho))
+    mu_hi = float(_mu_of_v(v_max_mps, kappa, rho))
+    pa = solver.best(join, 1.0, mu_lo)
+    pb = solver.best(join, 1.0, mu_hi)
+    # breakpoints: list of (mu, left path, right path), found recursively
+    found: list[tuple[float, PathInfo, PathInfo]] = []
+
+    def split(p: PathInfo, q: PathInfo, lo: float, hi: float, depth: int = 0):
+        # p best at lo, q best at hi, p.L > q.L
+        if p.key == q.key:
+            return
+        if q.length_km >= p.length_km or depth > 60:
+            return  # equal (T, L): a tie, keep p (same cost everywhere)
+        mu = (q.exposure - p.exposure) / (p.length_km - q.length_km)
+        mu = min(max(mu, lo), hi)
+        c = solver.best(join, 1.0, mu)
+        ref = p.exposure + mu * p.length_km
+        cc = c.exposure + mu * c.length_km
+        if c.key in (p.key, q.key) or cc >= ref - rel_tol * abs(ref):
+            found.append((mu, p, q))
+            return
+        split(p, c, lo, mu, depth + 1)
+        split(c, q, mu, hi, depth + 1)
+
+    split(pa, pb, mu_lo, mu_hi)
+    found.sort(key=lambda f: f[0])
+    bands: list[PathBand] = []
+    v_lo = float(v_min_mps)
+    current = pa
+    for mu, _p, q in found:
+        v = min(max(_v_of_mu(mu, kappa, rho), float(v_min_mps)), float(v_max_mps))
+        if v > v_lo:
+            bands.append(PathBand(v_lo, v, current))
+            v_lo = v
+        current = q
+    bands.append(PathBand(v_lo, float(v_max_mps), current))
+    return bands
+
+
+def envelope_candidates(solver: TreeSolver, join: Join, v_min_mps: float, v_max_mps: float, *,
+                        kappa: float, rho: float, k: int = 8,
+                        exact: list[PathBand] | None = None) -> list[PathInfo]:
+    """Envelope method's candidates: the exact set plus Yen's k shortest loopless paths at
+    v_min, v_max and the middle of every exact band (deduplicated by node sequence)."""
+    if k < 1:
+        raise ValueError(f"k must be >= 1, got {k}")
+    graph = solver.graph
+    if exact is None:
+        exact = exact_bands(solver, join, v_min_mps, v_max_mps, kappa=kappa, rho=rho)
+    out: dict[tuple[int, ...], PathInfo] = {b.path.key: b.path for b in exact}
+    vs = {float(v_min_mps), float(v_max_mps)} | {0.5 * (b.v_lo_mps + b.v_hi_mps) for b in exact}
+    n = graph.n_nodes
+    for v in sorted(vs):
+        a, b = _weights(v, kappa, rho)
+        g = augmented_csr(graph, [join], a, b)
+        _, pred = yen(g, n, graph.target_node, k, directed=True, return_predecessors=True)
+        for row in np.atleast_2d(pred):
+            seq = [graph.target_node]
+            while seq[-1] != n:
+                p = int(row[seq[-1]])
+                if p < 0:
+                    break
+                seq.append(p)
+            if seq[-1] != n:
+                continue
+            nodes = tuple(reversed(seq[:-1]))
+            if nodes in out or n in nodes:
+                continue
+            hits = np.flatnonzero(join.nodes == nodes[0])
+            out[nodes] = solver.make_path(join, int(hits[0]), nodes)
+    return list(out.values())

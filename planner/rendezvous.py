@@ -1,0 +1,267 @@
+"""Rendezvous planner: coordinated strike plan from the vehicles' situation states
+(thesis Section 3.3, eqs. 3.12-3.20; SPEC 4.4-4.6, SPEC 9 ``plan --json``).
+
+Per vehicle i with situation state x_i = (current position, target, radar set H) (3.12):
+best paths over its current velocity range by the chosen method (:mod:`planner.paths`),
+its coordination function (3.16) and arrival set (:mod:`planner.coordination`).  If the
+whole team has a common window (3.17) the team ETA minimises the team cost (3.19);
+otherwise resource allocation (:mod:`planner.allocation`) picks the largest team with a
+window and the lowest mission cost (3.20), and the flown ETA is that team's 3.20 argmin.
+Each engaging vehicle gets the piece active at the ETA: its path and v_i = L_i / ETA (3.15).
+
+``eta_s`` is the coordination variable: time to go from ``t_s``; ``arrival_t_s`` is the
+mission time of the rendezvous.  The threat graph is built once per planner (radar set);
+a re-plan only joins the new start positions (:meth:`ThreatGraph.join`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planner.allocation import allocate, evaluate_team
+from planner.coordination import CoordinationFunction, team_window
+from planner.paths import (PathInfo, TreeSolver, envelope_candidates, exact_bands, path_cost, thesis_bands,
+                           thesis_bands_floyd_warshall)
+from planner.scenario import Scenario
+from planner.threat_graph import ThreatGraph, build_threat_graph
+
+__all__ = ["METHODS", "VehicleState", "Band", "Assignment", "TeamCandidate", "RendezvousPlan",
+           "RendezvousPlanner", "plan_to_json"]
+
+METHODS = ("thesis", "exact", "envelope")
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    """Situation state x_i of eq. 3.12 at (re-)plan time."""
+
+    id: int
+    position_km: tuple[float, float]
+    v_min_mps: float
+    v_max_mps: float  # current limit (k * nominal)
+
+
+@dataclass(frozen=True, eq=False)
+class Band:
+    """One best path over a velocity range (per method)."""
+
+    v_lo_mps: float
+    v_hi_mps: float
+    window_s: tuple[float, float]
+    path_km: float
+    exposure: float  # c = rho * sum T (so J = (1-kappa) c / v + kappa v^2 L, v in km/s)
+    cost: tuple[float, float]  # at v_lo, at v_hi
+    waypoints_km: np.ndarray  # (P, 2), first = start position, last = target
+
+
+@dataclass(frozen=True, eq=False)
+class Assignment:
+    id: int
+    v_mps: float
+    cost: float
+    path_km: float
+    waypoints_km: np.ndarray
+
+
+@dataclass(frozen=True)
+class TeamCandidate:
+    members: tuple[int, ...]
+    windows_s: tuple[tuple[float, float], ...]
+    eta_team_s: float  # 3.19 optimum
+    team_cost: float
+    eta_mission_s: float  # 3.20 optimum
+    mission_cost: float
+
+
+@dataclass(frozen=True, eq=False)
+class RendezvousPlan:
+    t_s: float  # mission time at which the plan was made
+    reason: str  # "initial", "fault", "link-loss", "request", ...
+    method: str
+    team: tuple[int, ...]  # engaging vehicles
+    eta_s: float  # coordination variable: time-to-go from t_s (the thesis's team ETA)
+    arrival_t_s: float  # t_s + eta_s
+    team_cost: float
+    mission_cost: float | None  # eq. 3.20 when allocation ran
+    assignments: tuple[Assignment, ...]
+    dropped: tuple[int, ...]  # vehicles left out -> surveillance region
+    bands: dict[int, tuple[Band, ...]]
+    team_windows_s: tuple[tuple[float, float], ...]
+    candidates: tuple[TeamCandidate, ...]
+    situation: tuple[VehicleState, ...]
+    coordination: dict[int, CoordinationFunction] = field(default_factory=dict, repr=False)
+
+    def assignment(self, vid: int) -> Assignment:
+        for a in self.assignments:
+            if a.id == vid:
+                return a
+        raise KeyError(f"vehicle {vid} is not in the team {self.team}")
+
+
+class RendezvousPlanner:
+    """Plans coordinated strikes on one scenario's radar field (graph built once)."""
+
+    def __init__(self, scenario: Scenario, *, method: str = "exact", allocation: str = "auto"):
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+        self.scenario = scenario
+        self.method = method
+        self.allocation = allocation
+        self.kappa = float(scenario.weights.kappa)
+        self.rho = float(scenario.weights.rho)
+        self.lam = float(scenario.weights.lambda_)
+        self.graph: ThreatGraph = build_threat_graph(
+            scenario.radars_km, scenario.area_km, scenario.target_km,
+            radar_power=scenario.radar_power, connect_k=scenario.planner.connect_k)
+        self.solver = TreeSolver(self.graph)
+
+    def healthy_states(self) -> list[VehicleState]:
+        return [VehicleState(v.id, (float(v.base_km[0]), float(v.base_km[1])), float(v.v_min_mps),
+                             float(v.v_max_mps)) for v in self.scenario.vehicles]
+
+    # ------------------------------------------------------------------ per vehicle
+
+    def _pieces(self, states, *, solver: str = "dijkstra"):
+        """Per vehicle: list of (v_lo, v_hi, PathInfo) pieces of its coordination function."""
+        kw = dict(kappa=self.kappa, rho=self.rho)
+        joins = [self.graph.join(s.position_km) for s in states]
+        out: dict[int, list[tuple[float, float, PathInfo]]] = {}
+        if self.method == "thesis" and solver == "floyd-warshall":
+            bands = thesis_bands_floyd_warshall(self.solver, joins, [(s.v_min_mps, s.v_max_mps) for s in states], **kw)
+            for s, bs in zip(states, bands):
+                out[s.id] = [(b.v_lo_mps, b.v_hi_mps, b.path) for b in bs]
+            return out
+        for s, j in zip(states, joins):
+            if self.method == "thesis":
+                bs = thesis_bands(self.solver, j, s.v_min_mps, s.v_max_mps, **kw)
+                out[s.id] = [(b.v_lo_mps, b.v_hi_mps, b.path) for b in bs]
+            else:
+                bs = exact_bands(self.solver, j, s.v_min_mps, s.v_max_mps, **kw)
+                if self.method == "exact":
+                    out[s.id] = [(b.v_lo_mps, b.v_hi_mps, b.path) for b in bs]
+                else:
+                    cands = envelope_candidates(self.solver, j, s.v_min_mps, s.v_max_mps, k=self.scenario.planner.yen_k,
+                                                exact=bs, **kw)
+                    out[s.id] = [(s.v_min_mps, s.v_max_mps, p) for p in cands]
+        return out
+
+    def _function(self, pieces) -> CoordinationFunction:
+        return CoordinationFunction.from_paths(
+            [p.length_km for _, _, p in pieces], [self.rho * p.exposure for _, _, p in pieces],
+            [lo for lo, _, _ in pieces], [hi for _, hi, _ in pieces], kappa=self.kappa)
+
+    def _band(self, v_lo, v_hi, p: PathInfo) -> Band:
+        L = p.length_km
+        cost = path_cost(L, p.exposure, np.array([v_lo, v_hi]), kappa=self.kappa, rho=self.rho)
+        return Band(v_lo_mps=float(v_lo), v_hi_mps=float(v_hi), window_s=(1000.0 * L / v_hi, 1000.0 * L / v_lo),
+                    path_km=L, exposure=self.rho * p.exposure, cost=(float(cost[0]), float(cost[1])),
+                    waypoints_km=p.waypoints_km)
+
+    def _bands(self, pieces, f: CoordinationFunction) -> tuple[Band, ...]:
+        if self.method != "envelope":
+            return tuple(self._band(lo, hi, p) for lo, hi, p in pieces)
+        # envelope: the segments of the lower envelope over the arrival set
+        cuts = np.unique(np.concatenate([f.theta_lo_s, f.theta_hi_s, f.crossings()]))
+        segs: list[list] = []
+        for lo, hi in zip(cuts[:-1], cuts[1:]):
+            k = int(f.active(0.5 * (lo + hi)))
+            if k < 0:
+                continue
+            if segs and segs[-1][2] == k and segs[-1][1] == lo:
+                segs[-1][1] = hi
+            else:
+                segs.append([lo, hi, k])
+        out = []
+        for lo, hi, k in segs:
+            p = pieces[k][2]
+            L = p.length_km
+            out.append(self._band(1000.0 * L / hi, 1000.0 * L / lo, p))
+        return tuple(sorted(out, key=lambda b: b.v_lo_mps))
+
+    # ------------------------------------------------------------------ plan
+
+    def functions(self, states, *, solver: str = "dijkstra"):
+        """Coordination functions and raw pieces per vehicle id (for tests and tools)."""
+        pieces = self._pieces(states, solver=solver)
+        return {i: self._function(p) for i, p in pieces.items()}, pieces
+
+    def plan(self, states, *, t_s: float = 0.0, reason: str = "initial", candidates_k: int = 0,
+             solver: str = "dijkstra") -> RendezvousPlan:
+        """Plan the strike for ``states`` at mission time ``t_s``.
+
+        candidates_k: how many team candidates to keep in the plan (best mission cost first);
+        0 keeps all that were evaluated.  ``solver="floyd-warshall"`` runs the thesis method
+        as printed (baseline; same result as Dijkstra).
+        """
+        states = list(states)
+        if not states:
+            raise ValueError("expected at least one vehicle state")
+        ids = [s.id for s in states]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"duplicate vehicle ids in {ids}")
+        for s in states:
+            if not (0 < s.v_min_mps <= s.v_max_mps):
+                raise ValueError(f"vehicle {s.id}: expected 0 < v_min <= v_max, got {s.v_min_mps}, {s.v_max_mps}")
+            if np.allclose(np.asarray(s.position_km, float), self.scenario.target_km, rtol=0, atol=1e-9):
+                raise ValueError(f"vehicle {s.id} is already at the target")
+        funcs, pieces = self.functions(states, solver=solver)
+        window = team_window(funcs.values())
+        if window:
+            ev = evaluate_team(funcs, ids, lam=self.lam)
+            team, eta, team_cost, mission_cost = ev.members, ev.eta_team_s, ev.team_cost, None
+            evals = (ev,)
+        else:
+            alloc = allocate(funcs, lam=self.lam, tau=self.scenario.planner.tau, method=self.allocation)
+            ev = alloc.chosen
+            team, eta, team_cost, mission_cost = ev.members, ev.eta_mission_s, ev.team_cost_at_mission_eta, ev.mission_cost
+            evals = alloc.candidates
+            window = ev.windows_s
+        if candidates_k > 0:
+            evals = evals[:candidates_k]
+        assignments = []
+        for i in team:
+            f = funcs[i]
+            k = int(f.active(eta))
+            v_lo, v_hi, p = pieces[i][k]
+            v = min(max(1000.0 * p.length_km / eta, v_lo), v_hi)  # clip float round-off at band edges
+            cost = float(path_cost(p.length_km, p.exposure, v, kappa=self.kappa, rho=self.rho))
+            assignments.append(Assignment(id=i, v_mps=float(v), cost=cost, path_km=p.length_km,
+                                          waypoints_km=p.waypoints_km))
+        return RendezvousPlan(
+            t_s=float(t_s), reason=reason, method=self.method, team=tuple(team), eta_s=float(eta),
+            arrival_t_s=float(t_s) + float(eta), team_cost=float(team_cost),
+            mission_cost=None if mission_cost is None else float(mission_cost),
+            assignments=tuple(assignments), dropped=tuple(i for i in ids if i not in team),
+            bands={i: self._bands(pieces[i], funcs[i]) for i in ids},
+            team_windows_s=tuple(window),
+            candidates=tuple(TeamCandidate(e.members, e.windows_s, e.eta_team_s, e.team_cost, e.eta_mission_s,
+                                           e.mission_cost) for e in evals),
+            situation=tuple(states), coordination=funcs)
+
+
+def plan_to_json(plan: RendezvousPlan, scenario: Scenario) -> dict:
+    """SPEC 9's ``plan --json`` object (full precision floats; v in m/s)."""
+    return {
+        "method": plan.method,
+        "kappa": float(scenario.weights.kappa),
+        "rho": float(scenario.weights.rho),
+        "radars_km": np.asarray(scenario.radars_km, dtype=float).tolist(),
+        "target_km": np.asarray(scenario.target_km, dtype=float).tolist(),
+        "vehicles": [
+            {"id": int(s.id), "bands": [
+                {"v_lo": b.v_lo_mps, "v_hi": b.v_hi_mps, "window_s": [b.window_s[0], b.window_s[1]],
+                 "path_km": b.path_km, "cost": [b.cost[0], b.cost[1]],
+                 "waypoints_km": np.asarray(b.waypoints_km, dtype=float).tolist()}
+                for b in plan.bands[s.id]]}
+            for s in plan.situation],
+        "team_windows_s": [[a, b] for a, b in plan.team_windows_s],
+        "team": [int(i) for i in plan.team],
+        "eta_s": plan.eta_s,
+        "team_cost": plan.team_cost,
+        "assignments": [
+            {"id": int(a.id), "v_mps": a.v_mps, "cost": a.cost, "path_km": a.path_km,
+             "waypoints_km": np.asarray(a.waypoints_km, dtype=float).tolist()}
+            for a in plan.assignments],
+    }
