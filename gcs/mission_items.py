@@ -1,0 +1,398 @@
+"""Plans as MAVLink mission items, and mission files (SPEC 7 "Mission upload", SPEC 9 `export`).
+
+A strike plan (SPEC 4.4: path waypoints and speed v_i) becomes a DO_CHANGE_SPEED item (speed
+type 0 = airspeed, v_i in m/s) followed by NAV_WAYPOINT items along the path in
+MAV_FRAME_GLOBAL_RELATIVE_ALT_INT (lat/lon degE7), the target last.  A surveillance plan
+(SPEC 5, thesis eq. 4.4 lanes) becomes lane waypoints and a final NAV_LOITER_UNLIM.  Local
+east-north km are turned into WGS-84 through :func:`planner.geodesy.enu_km_to_geodetic`.
+
+:class:`MissionItem` mirrors MISSION_ITEM_INT.  Its float fields are rounded to float32 on
+construction (the wire type), so an item read back from a vehicle compares equal to the item
+sent; ``current`` is excluded from equality (a vehicle marks its own current item).
+
+Files: QGroundControl ``.plan`` (JSON, ``"fileType": "Plan"``, ``mission.items`` of
+``SimpleItem``, home in ``mission.plannedHomePosition``) and ``QGC WPL 110`` text (line 0 is
+home, as QGroundControl, Mission Planner and MAVProxy write it).  Both store degrees, so the
+writers use the non-INT twin of a global frame (GLOBAL_RELATIVE_ALT_INT 6 -> GLOBAL_RELATIVE_ALT
+3, as QGroundControl does) and the readers map it back; coordinates round-trip exactly
+(7 decimals = degE7).  NaN params are written as ``null`` in .plan, as QGroundControl does.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from planner.geodesy import enu_km_to_geodetic
+from planner.scenario import Origin
+
+__all__ = [
+    "MissionItem",
+    "MissionFile",
+    "strike_mission",
+    "surveillance_mission",
+    "speed_item",
+    "missions_equal",
+    "renumber",
+    "write_plan",
+    "read_plan",
+    "write_wpl",
+    "read_wpl",
+    "FRAME_INT_TO_FLOAT",
+    "FRAME_FLOAT_TO_INT",
+]
+
+FRAME_INT_TO_FLOAT = {
+    mavlink.MAV_FRAME_GLOBAL_INT: mavlink.MAV_FRAME_GLOBAL,
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+}
+FRAME_FLOAT_TO_INT = {v: k for k, v in FRAME_INT_TO_FLOAT.items()}
+_GLOBAL_FRAMES = set(FRAME_INT_TO_FLOAT) | set(FRAME_FLOAT_TO_INT)
+
+
+def _f32(x: float) -> float:
+    return float(np.float32(x))
+
+
+def _same_float(a: float, b: float) -> bool:
+    return a == b or (math.isnan(a) and math.isnan(b))
+
+
+@dataclass(frozen=True)
+class MissionItem:
+    """One MISSION_ITEM_INT (MAVLink common). ``x_degE7``/``y_degE7`` are lat/lon in global frames."""
+
+    seq: int
+    frame: int
+    command: int
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    x_degE7: int = 0
+    y_degE7: int = 0
+    z_m: float = 0.0
+    autocontinue: int = 1
+    current: int = field(default=0, compare=False)
+    mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION
+
+    def __post_init__(self):
+        for name in ("seq", "frame", "command", "x_degE7", "y_degE7", "autocontinue", "current", "mission_type"):
+            v = getattr(self, name)
+            if isinstance(v, float) and not v.is_integer():
+                raise ValueError(f"MissionItem.{name}: expected an integer, got {v!r}")
+            object.__setattr__(self, name, int(v))
+        if not 0 <= self.seq <= 65535:
+            raise ValueError(f"MissionItem.seq: expected 0..65535, got {self.seq}")
+        if not 0 <= self.command <= 65535:
+            raise ValueError(f"MissionItem.command: expected 0..65535, got {self.command}")
+        if not 0 <= self.frame <= 255:
+            raise ValueError(f"MissionItem.frame: expected 0..255, got {self.frame}")
+        if not (-(2**31) <= self.x_degE7 < 2**31 and -(2**31) <= self.y_degE7 < 2**31):
+            raise ValueError("MissionItem.x_degE7/y_degE7: expected int32 values")
+        if self.frame in _GLOBAL_FRAMES and (abs(self.x_degE7) > 900_000_000 or abs(self.y_degE7) > 1_800_000_000):
+            raise ValueError(f"MissionItem: lat/lon out of range ({self.x_degE7}, {self.y_degE7} degE7)")
+        for name in ("param1", "param2", "param3", "param4", "z_m"):
+            object.__setattr__(self, name, _f32(getattr(self, name)))
+
+    # --- views
+    @property
+    def lat_deg(self) -> float:
+        return self.x_degE7 / 1e7
+
+    @property
+    def lon_deg(self) -> float:
+        return self.y_degE7 / 1e7
+
+    @property
+    def params(self) -> tuple[float, float, float, float]:
+        return (self.param1, self.param2, self.param3, self.param4)
+
+    def same_as(self, other: "MissionItem") -> bool:
+        """Equality with NaN == NaN (QGroundControl uses NaN for "unchanged" params)."""
+        return (
+            (self.seq, self.frame, self.command, self.x_degE7, self.y_degE7, self.autocontinue, self.mission_type)
+            == (other.seq, other.frame, other.command, other.x_degE7, other.y_degE7, other.autocontinue, other.mission_type)
+            and all(_same_float(a, b) for a, b in zip(
+                (*self.params, self.z_m), (*other.params, other.z_m)))
+        )
+
+    # --- wire
+    def to_message(self, target_system: int, target_component: int) -> mavlink.MAVLink_mission_item_int_message:
+        return mavlink.MAVLink_mission_item_int_message(
+            target_system, target_component, self.seq, self.frame, self.command, self.current,
+            self.autocontinue, self.param1, self.param2, self.param3, self.param4,
+            self.x_degE7, self.y_degE7, self.z_m, self.mission_type,
+        )
+
+    @classmethod
+    def from_message(cls, msg) -> "MissionItem":
+        """From MISSION_ITEM_INT, or legacy MISSION_ITEM (float degrees -> degE7, frame kept)."""
+        kind = msg.get_type()
+        if kind == "MISSION_ITEM_INT":
+            x, y = int(msg.x), int(msg.y)
+        elif kind == "MISSION_ITEM":
+            if msg.frame in _GLOBAL_FRAMES:
+                x, y = int(round(msg.x * 1e7)), int(round(msg.y * 1e7))
+            else:
+                x, y = int(round(msg.x)), int(round(msg.y))
+        else:
+            raise ValueError(f"expected MISSION_ITEM_INT or MISSION_ITEM, got {kind}")
+        return cls(
+            seq=msg.seq, frame=msg.frame, command=msg.command, param1=msg.param1, param2=msg.param2,
+            param3=msg.param3, param4=msg.param4, x_degE7=x, y_degE7=y, z_m=msg.z,
+            autocontinue=msg.autocontinue, current=msg.current,
+            mission_type=getattr(msg, "mission_type", 0),
+        )
+
+
+def missions_equal(a: Sequence[MissionItem], b: Sequence[MissionItem]) -> bool:
+    """Same length and every item :meth:`MissionItem.same_as` (``current`` ignored)."""
+    return len(a) == len(b) and all(x.same_as(y) for x, y in zip(a, b))
+
+
+def renumber(items: Iterable[MissionItem], start: int = 0) -> tuple[MissionItem, ...]:
+    """Items with seq = start, start + 1, ..."""
+    return tuple(replace(it, seq=start + i) for i, it in enumerate(items))
+
+
+# --------------------------------------------------------------------------- builders
+
+
+def speed_item(seq: int, airspeed_mps: float) -> MissionItem:
+    """MAV_CMD_DO_CHANGE_SPEED: param1 speed type 0 (airspeed), param2 m/s, param3 -1 (throttle unchanged)."""
+    if not (math.isfinite(airspeed_mps) and airspeed_mps > 0):
+        raise ValueError(f"airspeed_mps: expected a positive finite speed, got {airspeed_mps!r}")
+    return MissionItem(seq=seq, frame=mavlink.MAV_FRAME_MISSION, command=mavlink.MAV_CMD_DO_CHANGE_SPEED,
+                       param1=0.0, param2=airspeed_mps, param3=-1.0)
+
+
+def _points_degE7(origin: Origin, points_km) -> tuple[np.ndarray, np.ndarray]:
+    pts = np.asarray(points_km, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) == 0:
+        raise ValueError(f"expected waypoints of shape (P, 2) km with P >= 1, got {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError("waypoints contain NaN or inf")
+    lat, lon, _ = enu_km_to_geodetic(origin, pts)
+    return np.rint(np.asarray(lat) * 1e7).astype(np.int64), np.rint(np.asarray(lon) * 1e7).astype(np.int64)
+
+
+def _waypoint(seq: int, lat_e7: int, lon_e7: int, altitude_m: float, acceptance_m: float) -> MissionItem:
+    return MissionItem(seq=seq, frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                       command=mavlink.MAV_CMD_NAV_WAYPOINT, param2=acceptance_m,
+                       x_degE7=lat_e7, y_degE7=lon_e7, z_m=altitude_m)
+
+
+def strike_mission(waypoints_km, *, origin: Origin, altitude_m: float, airspeed_mps: float,
+                   include_start: bool = False, acceptance_radius_m: float = 0.0) -> tuple[MissionItem, ...]:
+    """DO_CHANGE_SPEED(airspeed_mps) then NAV_WAYPOINT along ``waypoints_km`` (P, 2); the target last.
+
+    ``waypoints_km[0]`` is the vehicle's start (where it is when the plan is made) and is left
+    out unless ``include_start``.  ``altitude_m`` is relative to home (MAV_FRAME_GLOBAL_RELATIVE_ALT_INT).
+    """
+    pts = np.asarray(waypoints_km, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < (1 if include_start else 2):
+        raise ValueError(f"expected waypoints_km of shape (P, 2) with the start and at least one more point, got {pts.shape}")
+    if not include_start:
+        pts = pts[1:]
+    lat, lon = _points_degE7(origin, pts)
+    items = [speed_item(0, airspeed_mps)]
+    items += [_waypoint(i + 1, int(a), int(b), altitude_m, acceptance_radius_m) for i, (a, b) in enumerate(zip(lat, lon))]
+    return tuple(items)
+
+
+def surveillance_mission(lane_waypoints_km, *, origin: Origin, altitude_m: float,
+                         airspeed_mps: float | None = None, loiter_radius_m: float = 500.0,
+                         acceptance_radius_m: float = 0.0) -> tuple[MissionItem, ...]:
+    """[DO_CHANGE_SPEED] then NAV_WAYPOINT at every lane vertex (P, 2) km, then NAV_LOITER_UNLIM at the last one.
+
+    NAV_LOITER_UNLIM param3 is the loiter radius (m, positive = clockwise).
+    """
+    lat, lon = _points_degE7(origin, lane_waypoints_km)
+    items: list[MissionItem] = []
+    if airspeed_mps is not None:
+        items.append(speed_item(0, airspeed_mps))
+    for a, b in zip(lat, lon):
+        items.append(_waypoint(len(items), int(a), int(b), altitude_m, acceptance_radius_m))
+    items.append(MissionItem(seq=len(items), frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                             command=mavlink.MAV_CMD_NAV_LOITER_UNLIM, param3=loiter_radius_m,
+                             x_degE7=int(lat[-1]), y_degE7=int(lon[-1]), z_m=altitude_m))
+    return tuple(items)
+
+
+# --------------------------------------------------------------------------- files
+
+
+@dataclass(frozen=True)
+class MissionFile:
+    """A mission read from a file: items (seq 0..N-1, home excluded) and the planned home."""
+
+    items: tuple[MissionItem, ...]
+    home_lat_deg: float
+    home_lon_deg: float
+    home_alt_m: float
+
+
+def _check_items(items: Sequence[MissionItem]) -> tuple[MissionItem, ...]:
+    items = tuple(items)
+    for i, it in enumerate(items):
+        if not isinstance(it, MissionItem):
+            raise ValueError(f"item {i}: expected a MissionItem, got {type(it).__name__}")
+        if it.seq != i:
+            raise ValueError(f"item {i}: expected seq {i}, got {it.seq} (use renumber())")
+    return items
+
+
+def _file_coords(it: MissionItem) -> tuple[int, float, float]:
+    if it.frame in FRAME_INT_TO_FLOAT:
+        return FRAME_INT_TO_FLOAT[it.frame], it.x_degE7 / 1e7, it.y_degE7 / 1e7
+    if it.frame in FRAME_FLOAT_TO_INT:
+        return it.frame, it.x_degE7 / 1e7, it.y_degE7 / 1e7
+    return it.frame, float(it.x_degE7), float(it.y_degE7)
+
+
+def _item_from_file(seq, frame, command, params4, x, y, z, autocontinue, current=0) -> MissionItem:
+    if frame in FRAME_FLOAT_TO_INT:
+        frame = FRAME_FLOAT_TO_INT[frame]
+    if frame in FRAME_INT_TO_FLOAT:
+        xi, yi = int(round(x * 1e7)), int(round(y * 1e7))
+    else:
+        xi, yi = int(round(x)), int(round(y))
+    return MissionItem(seq=seq, frame=frame, command=command, param1=params4[0], param2=params4[1],
+                       param3=params4[2], param4=params4[3], x_degE7=xi, y_degE7=yi, z_m=z,
+                       autocontinue=autocontinue, current=current)
+
+
+def _json_num(v: float):
+    return None if math.isnan(v) else v
+
+
+def write_plan(path: str | Path, items: Sequence[MissionItem], *, home: tuple[float, float, float],
+               cruise_speed_mps: float | None = None) -> Path:
+    """Write a QGroundControl .plan (JSON) file; ``home`` = (lat_deg, lon_deg, alt_m)."""
+    items = _check_items(items)
+    out = []
+    for it in items:
+        frame, x, y = _file_coords(it)
+        d = {
+            "autoContinue": bool(it.autocontinue),
+            "command": it.command,
+            "doJumpId": it.seq + 1,
+            "frame": frame,
+            "params": [_json_num(p) for p in (*it.params, x, y, it.z_m)],
+            "type": "SimpleItem",
+        }
+        if frame in FRAME_FLOAT_TO_INT:
+            d.update({"AMSLAltAboveTerrain": None, "Altitude": it.z_m,
+                      "AltitudeMode": 1 if frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT else 2})
+        out.append(d)
+    if cruise_speed_mps is None:
+        speeds = [it.param2 for it in items if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED]
+        cruise_speed_mps = speeds[0] if speeds else 15.0
+    doc = {
+        "fileType": "Plan",
+        "version": 1,
+        "groundStation": "uavcoord",
+        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "rallyPoints": {"points": [], "version": 2},
+        "mission": {
+            "version": 2,
+            "firmwareType": mavlink.MAV_AUTOPILOT_GENERIC,
+            "vehicleType": mavlink.MAV_TYPE_FIXED_WING,
+            "cruiseSpeed": cruise_speed_mps,
+            "hoverSpeed": 5,
+            "globalPlanAltitudeMode": 1,
+            "plannedHomePosition": [float(home[0]), float(home[1]), float(home[2])],
+            "items": out,
+        },
+    }
+    path = Path(path)
+    path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    return path
+
+
+def read_plan(path: str | Path) -> MissionFile:
+    """Read a QGroundControl .plan file (SimpleItem items only). ValueError names what is wrong."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not JSON ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
+        raise ValueError(f"{path}: expected a QGroundControl plan (\"fileType\": \"Plan\")")
+    mission = doc.get("mission")
+    if not isinstance(mission, dict) or not isinstance(mission.get("items"), list):
+        raise ValueError(f"{path}: mission.items: expected a list")
+    home = mission.get("plannedHomePosition") or [0.0, 0.0, 0.0]
+    if len(home) != 3:
+        raise ValueError(f"{path}: mission.plannedHomePosition: expected [lat, lon, alt]")
+    items = []
+    for i, d in enumerate(mission["items"]):
+        if not isinstance(d, dict) or d.get("type") != "SimpleItem":
+            raise ValueError(f"{path}: mission.items[{i}]: expected a SimpleItem (complex items are not supported)")
+        params = d.get("params")
+        if not isinstance(params, list) or len(params) != 7:
+            raise ValueError(f"{path}: mission.items[{i}].params: expected 7 numbers")
+        p = [math.nan if v is None else float(v) for v in params]
+        try:
+            items.append(_item_from_file(i, int(d["frame"]), int(d["command"]), p[:4], p[4], p[5], p[6],
+                                         int(bool(d.get("autoContinue", True)))))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{path}: mission.items[{i}]: {exc}") from None
+    return MissionFile(tuple(items), float(home[0]), float(home[1]), float(home[2]))
+
+
+def _num(v: float) -> str:
+    return repr(float(v))
+
+
+def write_wpl(path: str | Path, items: Sequence[MissionItem], *, home: tuple[float, float, float]) -> Path:
+    """Write 'QGC WPL 110' text: line seq 0 is home (frame GLOBAL, absolute alt), items follow at seq 1.."""
+    items = _check_items(items)
+    lines = ["QGC WPL 110",
+             "\t".join(["0", "1", str(mavlink.MAV_FRAME_GLOBAL), str(mavlink.MAV_CMD_NAV_WAYPOINT),
+                        "0", "0", "0", "0", f"{home[0]:.7f}", f"{home[1]:.7f}", _num(home[2]), "1"])]
+    for it in items:
+        frame, x, y = _file_coords(it)
+        xs = f"{x:.7f}" if frame in FRAME_FLOAT_TO_INT else _num(x)
+        ys = f"{y:.7f}" if frame in FRAME_FLOAT_TO_INT else _num(y)
+        lines.append("\t".join([str(it.seq + 1), "0", str(frame), str(it.command),
+                                *(_num(p) for p in it.params), xs, ys, _num(it.z_m), str(it.autocontinue)]))
+    path = Path(path)
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def read_wpl(path: str | Path) -> MissionFile:
+    """Read 'QGC WPL 110' text; line 0 is home, the rest become items seq 0..N-1."""
+    path = Path(path)
+    lines = [ln.strip() for ln in path.read_text(encoding="utf-8").splitlines()]
+    if not lines or lines[0] != "QGC WPL 110":
+        raise ValueError(f"{path}: expected first line 'QGC WPL 110'")
+    rows = [ln for ln in lines[1:] if ln and not ln.startswith("#")]
+    if not rows:
+        raise ValueError(f"{path}: no home line")
+    parsed = []
+    for n, ln in enumerate(rows):
+        a = ln.split()
+        if len(a) != 12:
+            raise ValueError(f"{path}: waypoint line {n}: expected 12 values, got {len(a)}")
+        try:
+            parsed.append((int(a[0]), int(a[1]), int(a[2]), int(a[3]), [float(v) for v in a[4:8]],
+                           float(a[8]), float(a[9]), float(a[10]), int(a[11])))
+        except ValueError as exc:
+            raise ValueError(f"{path}: waypoint line {n}: {exc}") from None
+    home = parsed[0]
+    items = []
+    for i, (seq, cur, frame, cmd, p, x, y, z, ac) in enumerate(parsed[1:]):
+        if seq != i + 1:
+            raise ValueError(f"{path}: waypoint line {i + 1}: expected seq {i + 1}, got {seq}")
+        items.append(_item_from_file(i, frame, cmd, p, x, y, z, ac))
+    return MissionFile(tuple(items), home[5], home[6], home[7])

@@ -1,0 +1,361 @@
+"""GCS side of the MAVLink mission protocol as sans-I/O state machines (SPEC 7, 10; STYLE 7).
+
+Modelled on MAVSDK's ``mavlink_mission_transfer_client``: one object per transfer with an
+explicit :class:`Step` and :class:`TransferResult`, the protocol's documented defaults
+(:data:`TIMEOUT_S` 1500 ms operation timeout, :data:`ITEM_TIMEOUT_S` 250 ms item re-request,
+:data:`RETRIES` 5) and an injected clock: the caller passes ``now`` (seconds, any monotonic
+origin) to ``start(now)``, ``handle(msg, now)`` and ``poll(now)``, each returning the pymavlink
+messages to send, and calls ``poll`` no later than :attr:`deadline`.
+
+- :class:`UploadTransfer`: MISSION_COUNT -> answers each MISSION_REQUEST_INT *and* legacy
+  MISSION_REQUEST (which ArduPilot still sends) with MISSION_ITEM_INT -> MISSION_ACK.
+  No request after COUNT: COUNT is re-sent; no request / ACK after an item: that item is
+  re-sent (a vehicle that already has it re-requests the one it expects or re-acknowledges).
+  A request for seq >= count ends the transfer with an error ACK (MAV_MISSION_INVALID_SEQUENCE).
+  MISSION_ACK(INVALID_SEQUENCE) while items remain is tolerated (the vehicle keeps requesting).
+- :class:`DownloadTransfer`: MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT per
+  item (re-requested after 250 ms) -> MISSION_ACK(ACCEPTED).  Duplicates are ignored; legacy
+  MISSION_ITEM is accepted and converted.
+- :class:`ClearTransfer`: MISSION_CLEAR_ALL -> MISSION_ACK.
+
+Retries count consecutive timeouts of one step and reset on progress; RETRIES + 1 silent
+windows end the transfer with ``TIMEOUT``.  Messages of another mission type, from another
+system, or addressed to someone else are ignored.  A failed transfer carries a
+:class:`MissionTransferError` with the result and, for a vehicle's error ACK, its
+MAV_MISSION_RESULT.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Sequence
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gcs.mission_items import MissionItem
+
+__all__ = [
+    "TIMEOUT_S",
+    "ITEM_TIMEOUT_S",
+    "RETRIES",
+    "Step",
+    "TransferResult",
+    "MissionTransferError",
+    "UploadTransfer",
+    "DownloadTransfer",
+    "ClearTransfer",
+]
+
+TIMEOUT_S = 1.5  # MAVLink mission protocol: operation timeout
+ITEM_TIMEOUT_S = 0.25  # item re-request timeout
+RETRIES = 5  # retries of one step before giving up
+
+MAX_ITEMS = 65535
+
+
+class Step(enum.Enum):
+    IDLE = "idle"
+    SEND_COUNT = "send_count"  # upload: COUNT sent, waiting for the first request
+    SEND_ITEMS = "send_items"  # upload: answering requests
+    WAIT_ACK = "wait_ack"  # upload: last item sent, waiting for MISSION_ACK
+    REQUEST_LIST = "request_list"  # download: REQUEST_LIST sent, waiting for COUNT
+    REQUEST_ITEMS = "request_items"  # download: requesting items
+    CLEAR = "clear"  # clear: CLEAR_ALL sent, waiting for MISSION_ACK
+    DONE = "done"
+
+
+class TransferResult(enum.Enum):
+    SUCCESS = "success"
+    TIMEOUT = "timeout"  # RETRIES + 1 windows without an answer
+    VEHICLE_ERROR = "vehicle_error"  # the vehicle's MISSION_ACK carried an error (mav_result)
+    PROTOCOL_ERROR = "protocol_error"  # the vehicle broke the protocol (e.g. requested seq >= count)
+    CANCELLED = "cancelled"
+
+
+class MissionTransferError(Exception):
+    """A mission transfer failed: ``result`` (TransferResult), ``mav_result`` (MAV_MISSION_RESULT or None)."""
+
+    def __init__(self, result: TransferResult, message: str, *, mav_result: int | None = None,
+                 step: Step | None = None):
+        name = mavlink.enums["MAV_MISSION_RESULT"][mav_result].name if mav_result in mavlink.enums["MAV_MISSION_RESULT"] else None
+        super().__init__(message + (f" ({name})" if name else ""))
+        self.result = result
+        self.mav_result = mav_result
+        self.step = step
+
+
+class _Transfer:
+    """Shared bookkeeping: target, retries, deadline, result."""
+
+    kind = "transfer"
+
+    def __init__(self, target_system: int, target_component: int = mavlink.MAV_COMP_ID_AUTOPILOT1, *,
+                 own_system: int = 255, own_component: int = mavlink.MAV_COMP_ID_MISSIONPLANNER,
+                 mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION, retries: int = RETRIES,
+                 timeout_s: float = TIMEOUT_S, item_timeout_s: float = ITEM_TIMEOUT_S):
+        if not 1 <= target_system <= 255:
+            raise ValueError(f"target_system: expected 1..255, got {target_system}")
+        if retries < 0 or timeout_s <= 0 or item_timeout_s <= 0:
+            raise ValueError("retries >= 0 and positive timeouts expected")
+        self.target_system = target_system
+        self.target_component = target_component
+        self.own_system = own_system
+        self.own_component = own_component
+        self.mission_type = mission_type
+        self.retries = retries
+        self.timeout_s = timeout_s
+        self.item_timeout_s = item_timeout_s
+        self.step = Step.IDLE
+        self.result: TransferResult | None = None
+        self.error: MissionTransferError | None = None
+        self.deadline: float = float("inf")
+        self.retries_done = 0
+        self.total_retries = 0
+        self.ignored = 0  # messages ignored (duplicates, foreign, other mission type)
+
+    @property
+    def done(self) -> bool:
+        return self.step is Step.DONE
+
+    # --- helpers
+    def _finish(self, result: TransferResult, message: str = "", mav_result: int | None = None) -> None:
+        step = self.step
+        self.step = Step.DONE
+        self.result = result
+        self.deadline = float("inf")
+        if result is not TransferResult.SUCCESS:
+            self.error = MissionTransferError(result, f"mission {self.kind} to system {self.target_system}: {message}",
+                                              mav_result=mav_result, step=step)
+
+    def _ack(self, result: int) -> mavlink.MAVLink_mission_ack_message:
+        return mavlink.MAVLink_mission_ack_message(self.target_system, self.target_component, result, self.mission_type)
+
+    def _mine(self, msg) -> bool:
+        """Is ``msg`` from our target, for us, about our mission type?"""
+        if self.done or msg.get_srcSystem() != self.target_system:
+            return False
+        ts = getattr(msg, "target_system", 0)
+        if ts not in (0, self.own_system):
+            return False
+        if getattr(msg, "mission_type", self.mission_type) != self.mission_type:
+            return False
+        return True
+
+    def _retry(self, now: float, timeout: float) -> bool:
+        """Count a timeout; False (and TIMEOUT result) when retries are exhausted."""
+        if self.retries_done >= self.retries:
+            self._finish(TransferResult.TIMEOUT, f"no answer in step {self.step.value} after {self.retries} retries")
+            return False
+        self.retries_done += 1
+        self.total_retries += 1
+        self.deadline = now + timeout
+        return True
+
+    def _progress(self, now: float, timeout: float) -> None:
+        self.retries_done = 0
+        self.deadline = now + timeout
+
+    def cancel(self) -> list:
+        """Abort; tells the vehicle with MISSION_ACK(OPERATION_CANCELLED) if a transfer is under way."""
+        if self.done:
+            return []
+        active = self.step is not Step.IDLE
+        self._finish(TransferResult.CANCELLED, "cancelled")
+        return [self._ack(mavlink.MAV_MISSION_OPERATION_CANCELLED)] if active else []
+
+    def handle(self, msg, now: float) -> list:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def poll(self, now: float) -> list:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+
+class UploadTransfer(_Transfer):
+    """Upload ``items`` (seq 0..N-1, same mission type) to ``target_system``."""
+
+    kind = "upload"
+
+    def __init__(self, target_system: int, items: Sequence[MissionItem], target_component: int = 1, **kw):
+        super().__init__(target_system, target_component, **kw)
+        items = tuple(items)
+        if len(items) > MAX_ITEMS:
+            raise ValueError(f"expected at most {MAX_ITEMS} items, got {len(items)}")
+        for i, it in enumerate(items):
+            if not isinstance(it, MissionItem):
+                raise ValueError(f"item {i}: expected a MissionItem, got {type(it).__name__}")
+            if it.seq != i:
+                raise ValueError(f"item {i}: expected seq {i}, got {it.seq}")
+            if it.mission_type != self.mission_type:
+                raise ValueError(f"item {i}: mission_type {it.mission_type} differs from the transfer's {self.mission_type}")
+        self.items = items
+        self._last_sent: int | None = None
+        self._highest_sent = -1
+
+    @property
+    def all_items_sent(self) -> bool:
+        """Every item has been sent at least once (the vehicle may hold the whole mission)."""
+        return self._highest_sent == len(self.items) - 1
+
+    def _count(self):
+        return mavlink.MAVLink_mission_count_message(self.target_system, self.target_component,
+                                                     len(self.items), self.mission_type)
+
+    def _item(self, seq: int):
+        self._last_sent = seq
+        self._highest_sent = max(self._highest_sent, seq)
+        return self.items[seq].to_message(self.target_system, self.target_component)
+
+    def start(self, now: float) -> list:
+        if self.step is not Step.IDLE:
+            raise RuntimeError("transfer already started")
+        self.step = Step.SEND_COUNT
+        self._progress(now, self.timeout_s)
+        return [self._count()]
+
+    def handle(self, msg, now: float) -> list:
+        if not self._mine(msg) or self.step is Step.IDLE:
+            self.ignored += 1
+            return []
+        kind = msg.get_type()
+        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            seq = msg.seq
+            if seq >= len(self.items):
+                self._finish(TransferResult.PROTOCOL_ERROR, f"vehicle requested item {seq} of {len(self.items)}")
+                return [self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE)]
+            advanced = seq > self._highest_sent
+            out = [self._item(seq)]
+            if advanced or self.step is Step.SEND_COUNT:
+                self._progress(now, self.timeout_s)
+            else:
+                self.deadline = now + self.timeout_s
+            self.step = Step.WAIT_ACK if seq == len(self.items) - 1 else Step.SEND_ITEMS
+            return out
+        if kind == "MISSION_ACK":
+            if msg.type == mavlink.MAV_MISSION_ACCEPTED:
+                if self._highest_sent == len(self.items) - 1:
+                    self._finish(TransferResult.SUCCESS)
+                else:
+                    self._finish(TransferResult.PROTOCOL_ERROR,
+                                 f"vehicle accepted after {self._highest_sent + 1} of {len(self.items)} items")
+                return []
+            if msg.type == mavlink.MAV_MISSION_INVALID_SEQUENCE and self.step is not Step.WAIT_ACK:
+                self.ignored += 1  # the vehicle dropped an out-of-order item and keeps requesting
+                return []
+            self._finish(TransferResult.VEHICLE_ERROR, "vehicle rejected the upload", mav_result=msg.type)
+            return []
+        self.ignored += 1
+        return []
+
+    def poll(self, now: float) -> list:
+        if self.done or self.step is Step.IDLE or now < self.deadline:
+            return []
+        if not self._retry(now, self.timeout_s):
+            return []
+        if self.step is Step.SEND_COUNT:
+            return [self._count()]
+        return [self._item(self._last_sent)]
+
+
+class DownloadTransfer(_Transfer):
+    """Download the mission of ``target_system``; ``items`` holds it after SUCCESS."""
+
+    kind = "download"
+
+    def __init__(self, target_system: int, target_component: int = 1, **kw):
+        super().__init__(target_system, target_component, **kw)
+        self.count: int | None = None
+        self._items: list[MissionItem] = []
+
+    @property
+    def items(self) -> tuple[MissionItem, ...]:
+        if self.result is not TransferResult.SUCCESS:
+            raise RuntimeError("download not complete")
+        return tuple(self._items)
+
+    def _request_list(self):
+        return mavlink.MAVLink_mission_request_list_message(self.target_system, self.target_component, self.mission_type)
+
+    def _request(self, seq: int):
+        return mavlink.MAVLink_mission_request_int_message(self.target_system, self.target_component, seq, self.mission_type)
+
+    def start(self, now: float) -> list:
+        if self.step is not Step.IDLE:
+            raise RuntimeError("transfer already started")
+        self.step = Step.REQUEST_LIST
+        self._progress(now, self.timeout_s)
+        return [self._request_list()]
+
+    def handle(self, msg, now: float) -> list:
+        if not self._mine(msg) or self.step is Step.IDLE:
+            self.ignored += 1
+            return []
+        kind = msg.get_type()
+        if kind == "MISSION_COUNT":
+            if self.step is not Step.REQUEST_LIST:
+                self.ignored += 1  # a duplicate answer to a re-sent REQUEST_LIST
+                return []
+            self.count = int(msg.count)
+            if self.count == 0:
+                self._finish(TransferResult.SUCCESS)
+                return [self._ack(mavlink.MAV_MISSION_ACCEPTED)]
+            self.step = Step.REQUEST_ITEMS
+            self._progress(now, self.item_timeout_s)
+            return [self._request(0)]
+        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+            if self.step is not Step.REQUEST_ITEMS or msg.seq != len(self._items):
+                self.ignored += 1
+                return []
+            try:
+                item = MissionItem.from_message(msg)
+            except ValueError:
+                self.ignored += 1
+                return []
+            self._items.append(item)
+            if len(self._items) == self.count:
+                self._finish(TransferResult.SUCCESS)
+                return [self._ack(mavlink.MAV_MISSION_ACCEPTED)]
+            self._progress(now, self.item_timeout_s)
+            return [self._request(len(self._items))]
+        if kind == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
+            self._finish(TransferResult.VEHICLE_ERROR, "vehicle refused the download", mav_result=msg.type)
+            return []
+        self.ignored += 1
+        return []
+
+    def poll(self, now: float) -> list:
+        if self.done or self.step is Step.IDLE or now < self.deadline:
+            return []
+        if self.step is Step.REQUEST_LIST:
+            return [self._request_list()] if self._retry(now, self.timeout_s) else []
+        return [self._request(len(self._items))] if self._retry(now, self.item_timeout_s) else []
+
+
+class ClearTransfer(_Transfer):
+    """MISSION_CLEAR_ALL -> MISSION_ACK."""
+
+    kind = "clear"
+
+    def _clear(self):
+        return mavlink.MAVLink_mission_clear_all_message(self.target_system, self.target_component, self.mission_type)
+
+    def start(self, now: float) -> list:
+        if self.step is not Step.IDLE:
+            raise RuntimeError("transfer already started")
+        self.step = Step.CLEAR
+        self._progress(now, self.timeout_s)
+        return [self._clear()]
+
+    def handle(self, msg, now: float) -> list:
+        if not self._mine(msg) or self.step is Step.IDLE or msg.get_type() != "MISSION_ACK":
+            self.ignored += 1
+            return []
+        if msg.type == mavlink.MAV_MISSION_ACCEPTED:
+            self._finish(TransferResult.SUCCESS)
+        else:
+            self._finish(TransferResult.VEHICLE_ERROR, "vehicle refused to clear", mav_result=msg.type)
+        return []
+
+    def poll(self, now: float) -> list:
+        if self.done or self.step is Step.IDLE or now < self.deadline:
+            return []
+        return [self._clear()] if self._retry(now, self.timeout_s) else []

@@ -1,0 +1,430 @@
+"""GCS mission-transfer state machines (gcs.mission_transfer) under fake time.
+
+The peer is a small vehicle-side responder written here (no timers: only the GCS's retries
+drive recovery) and messages go through the real pymavlink codec both ways, so system ids,
+target fields and float32 rounding are those of the wire.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gcs.mission_items import MissionItem
+from gcs.mission_transfer import (
+    ITEM_TIMEOUT_S,
+    RETRIES,
+    TIMEOUT_S,
+    ClearTransfer,
+    DownloadTransfer,
+    Step,
+    TransferResult,
+    UploadTransfer,
+)
+
+VEH = 7
+
+
+def codec(sysid, compid):
+    m = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+    m.robust_parsing = True
+    return m
+
+
+class Wire:
+    """Pack with the sender's codec, parse with the receiver's."""
+
+    def __init__(self):
+        self.gcs_enc, self.gcs_dec = codec(255, 190), codec(255, 190)
+        self.veh_enc, self.veh_dec = codec(VEH, 1), codec(VEH, 1)
+        self.other_enc = codec(VEH + 1, 1)
+
+    @staticmethod
+    def _x(msg, enc, dec):
+        buf = msg.pack(enc)
+        enc.seq = (enc.seq + 1) % 256
+        out = dec.parse_buffer(buf)
+        assert out and len(out) == 1 and out[0].get_type() == msg.get_type()
+        return out[0]
+
+    def to_vehicle(self, msg):
+        return self._x(msg, self.gcs_enc, self.veh_dec)
+
+    def to_gcs(self, msg):
+        return self._x(msg, self.veh_enc, self.gcs_dec)
+
+    def from_other(self, msg):
+        return self._x(msg, self.other_enc, self.gcs_dec)
+
+
+class RefVehicle:
+    """Minimal vehicle side: answers each message at once, never times out by itself."""
+
+    def __init__(self, mission=(), legacy_requests=False):
+        self.mission = list(mission)
+        self.rx: list[MissionItem] | None = None
+        self.rx_count = 0
+        self.legacy = legacy_requests
+
+    def _req(self, seq):
+        cls = mavlink.MAVLink_mission_request_message if self.legacy else mavlink.MAVLink_mission_request_int_message
+        return cls(255, 190, seq, 0)
+
+    def handle(self, m):
+        t = m.get_type()
+        if t == "MISSION_COUNT":
+            self.rx, self.rx_count = [], m.count
+            if m.count == 0:
+                self.mission, self.rx = [], None
+                return [mavlink.MAVLink_mission_ack_message(255, 190, 0, 0)]
+            return [self._req(0)]
+        if t == "MISSION_ITEM_INT":
+            if self.rx is None:  # already complete: the GCS missed our ACK
+                if self.mission and m.seq == len(self.mission) - 1:
+                    return [mavlink.MAVLink_mission_ack_message(255, 190, 0, 0)]
+                return []
+            if m.seq != len(self.rx):
+                return [self._req(len(self.rx))]
+            self.rx.append(MissionItem.from_message(m))
+            if len(self.rx) == self.rx_count:
+                self.mission, self.rx = self.rx, None
+                return [mavlink.MAVLink_mission_ack_message(255, 190, 0, 0)]
+            return [self._req(len(self.rx))]
+        if t == "MISSION_REQUEST_LIST":
+            return [mavlink.MAVLink_mission_count_message(255, 190, len(self.mission), 0)]
+        if t == "MISSION_REQUEST_INT":
+            if m.seq >= len(self.mission):
+                return [mavlink.MAVLink_mission_ack_message(255, 190, mavlink.MAV_MISSION_INVALID_SEQUENCE, 0)]
+            return [self.mission[m.seq].to_message(255, 190)]
+        if t == "MISSION_CLEAR_ALL":
+            self.mission = []
+            return [mavlink.MAVLink_mission_ack_message(255, 190, 0, 0)]
+        return []
+
+
+def make_items(n, seed=0):
+    items = []
+    for i in range(n):
+        if i == 0:
+            items.append(MissionItem(seq=0, frame=mavlink.MAV_FRAME_MISSION, command=mavlink.MAV_CMD_DO_CHANGE_SPEED,
+                                     param1=0, param2=126.0 + seed, param3=-1))
+        else:
+            items.append(MissionItem(seq=i, frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                                     command=mavlink.MAV_CMD_NAV_WAYPOINT, x_degE7=450_000_000 + 1000 * i + seed,
+                                     y_degE7=-750_000_000 - 777 * i, z_m=1000.0 + 0.1 * i))
+    return items
+
+
+def run(transfer, vehicle, drops_g2v=(), drops_v2g=(), t_max=1000.0):
+    """Drive ``transfer`` against ``vehicle``; dropN[i] True drops the i-th packet of that direction."""
+    wire = Wire()
+    g2v, v2g = list(drops_g2v), list(drops_v2g)
+    counts = {"g2v": 0, "v2g": 0, "polls": 0}
+    now = 0.0
+    out = transfer.start(now)
+    while True:
+        while out:
+            nxt = []
+            for m in out:
+                i = counts["g2v"]
+                counts["g2v"] += 1
+                if i < len(g2v) and g2v[i]:
+                    continue
+                for reply in vehicle.handle(wire.to_vehicle(m)):
+                    j = counts["v2g"]
+                    counts["v2g"] += 1
+                    if j < len(v2g) and v2g[j]:
+                        continue
+                    nxt += transfer.handle(wire.to_gcs(reply), now)
+            out = nxt
+        if transfer.done:
+            return now, counts
+        assert math.isfinite(transfer.deadline)
+        now = max(now, transfer.deadline)
+        assert now < t_max, "transfer did not terminate"
+        counts["polls"] += 1
+        out = transfer.poll(now)
+
+
+# ------------------------------------------------------------------ upload
+
+
+def test_upload_happy_path_answers_request_int_with_item_int():
+    items = make_items(5)
+    v = RefVehicle()
+    up = UploadTransfer(VEH, items)
+    t, counts = run(up, v)
+    assert up.result is TransferResult.SUCCESS and up.error is None and t == 0.0
+    assert v.mission == items
+    assert counts == {"g2v": 6, "v2g": 6, "polls": 0}  # COUNT + 5 items; 5 requests + the ACK
+    assert up.total_retries == 0
+
+
+def test_upload_answers_legacy_mission_request_with_mission_item_int():
+    items = make_items(3)
+    wire = Wire()
+    up = UploadTransfer(VEH, items)
+    (count,) = up.start(0.0)
+    assert count.get_type() == "MISSION_COUNT" and count.count == 3
+    for seq in range(3):
+        (out,) = up.handle(wire.to_gcs(mavlink.MAVLink_mission_request_message(255, 190, seq, 0)), 0.1)
+        assert out.get_type() == "MISSION_ITEM_INT" and out.seq == seq
+        assert MissionItem.from_message(wire.to_vehicle(out)) == items[seq]
+    assert up.step is Step.WAIT_ACK
+    assert up.handle(wire.to_gcs(mavlink.MAVLink_mission_ack_message(255, 190, 0, 0)), 0.2) == []
+    assert up.result is TransferResult.SUCCESS
+
+
+def test_upload_count_timeout_and_retries():
+    up = UploadTransfer(VEH, make_items(2))
+    out = up.start(10.0)
+    assert [m.get_type() for m in out] == ["MISSION_COUNT"]
+    assert up.poll(10.0 + TIMEOUT_S - 1e-6) == []
+    sent = 1
+    now = 10.0
+    for k in range(RETRIES):
+        now += TIMEOUT_S
+        out = up.poll(now)
+        assert [m.get_type() for m in out] == ["MISSION_COUNT"], k
+        sent += 1
+    assert not up.done and up.retries_done == RETRIES
+    assert up.poll(now + TIMEOUT_S) == []
+    assert up.done and up.result is TransferResult.TIMEOUT
+    assert up.error.result is TransferResult.TIMEOUT and up.error.step is Step.SEND_COUNT
+    assert sent == RETRIES + 1
+
+
+def test_upload_resends_last_item_when_vehicle_goes_quiet_and_retries_reset_on_progress():
+    wire = Wire()
+    up = UploadTransfer(VEH, make_items(3))
+    up.start(0.0)
+    (it0,) = up.handle(wire.to_gcs(mavlink.MAVLink_mission_request_int_message(255, 190, 0, 0)), 0.5)
+    assert it0.seq == 0 and up.deadline == pytest.approx(0.5 + TIMEOUT_S)
+    now = 0.5
+    for _ in range(RETRIES):  # the vehicle is silent: item 0 re-sent each window
+        now += TIMEOUT_S
+        (again,) = up.poll(now)
+        assert again.get_type() == "MISSION_ITEM_INT" and again.seq == 0
+    assert up.retries_done == RETRIES
+    (it1,) = up.handle(wire.to_gcs(mavlink.MAVLink_mission_request_int_message(255, 190, 1, 0)), now + 0.1)
+    assert it1.seq == 1 and up.retries_done == 0  # progress resets the retry count
+    (it2,) = up.handle(wire.to_gcs(mavlink.MAVLink_mission_request_int_message(255, 190, 2, 0)), now + 0.2)
+    assert up.step is Step.WAIT_ACK
+    (again,) = up.poll(now + 0.2 + TIMEOUT_S)  # ACK lost: last item re-sent
+    assert again.seq == 2
+    up.handle(wire.to_gcs(mavlink.MAVLink_mission_ack_message(255, 190, 0, 0)), now + 2.0)
+    assert up.result is TransferResult.SUCCESS and up.total_retries == RETRIES + 1
+
+
+def test_upload_request_beyond_count_is_a_protocol_error_with_error_ack():
+    wire = Wire()
+    up = UploadTransfer(VEH, make_items(2))
+    up.start(0.0)
+    (ack,) = up.handle(wire.to_gcs(mavlink.MAVLink_mission_request_int_message(255, 190, 2, 0)), 0.1)
+    assert ack.get_type() == "MISSION_ACK" and ack.type == mavlink.MAV_MISSION_INVALID_SEQUENCE
+    assert up.result is TransferResult.PROTOCOL_ERROR
+
+
+def test_upload_vehicle_error_ack_carries_mav_mission_result():
+    wire = Wire()
+    up = UploadTransfer(VEH, make_items(4))
+    up.start(0.0)
+    up.handle(wire.to_gcs(mavlink.MAVLink_mission_ack_message(255, 190, mavlink.MAV_MISSION_NO_SPACE, 0)), 0.1)
+    assert up.result is TransferResult.VEHICLE_ERROR
+    assert up.error.mav_result == mavlink.MAV_MISSION_NO_SPACE
+    assert "MAV_MISSION_NO_SPACE" in str(up.error)
+
+
+def test_upload_early_accept_is_protocol_error_and_invalid_sequence_mid_transfer_is_tolerated():
+    wire = Wire()
+    up = UploadTransfer(VEH, make_items(3))
+    up.start(0.0)
+    up.handle(wire.to_gcs(mavlink.MAVLink_mission_request_int_message(255, 190, 0, 0)), 0.1)
+    up.handle(wire.to_gcs(mavlink.MAVLink_mission_ack_message(255, 190, mavlink.MAV_MISSION_INVALID_SEQUENCE, 0)), 0.2)
+    assert not up.done and up.ignored == 1
+    up.handle(wire.to_gcs(mavlink.MAVLink_mission_ack_message(255, 190, 0, 0)), 0.3)
+    assert up.result is TransferResult.PROTOCOL_ERROR
+
+
+def test_upload_ignores_other_systems_other_targets_and_other_mission_types():
+    wire = Wire()
+    up = UploadTransfer(VEH, make_items(2))
+    up.start(0.0)
+    assert up.handle(wire.from_other(mavlink.MAVLink_mission_request_int_message(255, 190, 0, 0)), 0.1) == []
+    assert up.handle(wire.to_gcs(mavlink.MAVLink_mission_request_int_message(254, 190, 0, 0)), 0.1) == []
+    assert up.handle(wire.to_gcs(mavlink.MAVLink_mission_request_int_message(
+        255, 190, 0, mavlink.MAV_MISSION_TYPE_FENCE)), 0.1) == []
+    assert up.handle(wire.from_other(mavlink.MAVLink_mission_ack_message(255, 190, 0, 0)), 0.1) == []
+    assert up.ignored == 4 and up.step is Step.SEND_COUNT
+
+
+def test_upload_validates_items():
+    items = make_items(3)
+    with pytest.raises(ValueError, match="expected seq 1"):
+        UploadTransfer(VEH, [items[0], items[2]])
+    with pytest.raises(ValueError, match="MissionItem"):
+        UploadTransfer(VEH, [object()])
+    with pytest.raises(ValueError, match="mission_type"):
+        UploadTransfer(VEH, items, mission_type=mavlink.MAV_MISSION_TYPE_FENCE)
+    with pytest.raises(ValueError, match="target_system"):
+        UploadTransfer(0, items)
+
+
+def test_empty_upload_succeeds_on_ack():
+    v = RefVehicle(mission=make_items(2))
+    up = UploadTransfer(VEH, [])
+    run(up, v)
+    assert up.result is TransferResult.SUCCESS and v.mission == []
+
+
+def test_cancel_sends_operation_cancelled():
+    up = UploadTransfer(VEH, make_items(2))
+    assert up.cancel() == []  # not started: nothing to tell
+    up = UploadTransfer(VEH, make_items(2))
+    up.start(0.0)
+    (ack,) = up.cancel()
+    assert ack.type == mavlink.MAV_MISSION_OPERATION_CANCELLED and up.result is TransferResult.CANCELLED
+
+
+# ------------------------------------------------------------------ download
+
+
+def test_download_happy_path_and_final_ack():
+    items = make_items(6, seed=3)
+    v = RefVehicle(mission=items)
+    dl = DownloadTransfer(VEH)
+    t, counts = run(dl, v)
+    assert dl.result is TransferResult.SUCCESS and dl.items == tuple(items) and t == 0.0
+    # REQUEST_LIST + 6 requests + final ACK
+    assert counts["g2v"] == 8 and counts["v2g"] == 7
+
+
+def test_download_timeouts_list_then_item():
+    wire = Wire()
+    dl = DownloadTransfer(VEH)
+    (rl,) = dl.start(0.0)
+    assert rl.get_type() == "MISSION_REQUEST_LIST"
+    assert dl.poll(TIMEOUT_S - 1e-6) == []
+    (rl2,) = dl.poll(TIMEOUT_S)
+    assert rl2.get_type() == "MISSION_REQUEST_LIST"
+    (r0,) = dl.handle(wire.to_gcs(mavlink.MAVLink_mission_count_message(255, 190, 2, 0)), 2.0)
+    assert r0.get_type() == "MISSION_REQUEST_INT" and r0.seq == 0 and dl.retries_done == 0
+    assert dl.deadline == pytest.approx(2.0 + ITEM_TIMEOUT_S)
+    # a duplicate COUNT (answer to the re-sent list request) is ignored
+    assert dl.handle(wire.to_gcs(mavlink.MAVLink_mission_count_message(255, 190, 2, 0)), 2.01) == []
+    now = 2.0
+    for _ in range(RETRIES):
+        now += ITEM_TIMEOUT_S
+        (rr,) = dl.poll(now)
+        assert rr.seq == 0
+    assert dl.poll(now + ITEM_TIMEOUT_S) == [] and dl.result is TransferResult.TIMEOUT
+    assert dl.error.step is Step.REQUEST_ITEMS
+    with pytest.raises(RuntimeError):
+        dl.items
+
+
+def test_download_ignores_duplicates_accepts_legacy_item_and_empty_mission():
+    wire = Wire()
+    items = make_items(3)
+    dl = DownloadTransfer(VEH)
+    dl.start(0.0)
+    dl.handle(wire.to_gcs(mavlink.MAVLink_mission_count_message(255, 190, 3, 0)), 0.0)
+    (r1,) = dl.handle(wire.to_gcs(items[0].to_message(255, 190)), 0.0)
+    assert r1.seq == 1
+    assert dl.handle(wire.to_gcs(items[0].to_message(255, 190)), 0.0) == []  # duplicate
+    assert dl.handle(wire.to_gcs(items[2].to_message(255, 190)), 0.0) == []  # ahead of sequence
+    legacy = mavlink.MAVLink_mission_item_message(255, 190, 1, items[1].frame, items[1].command, 0, 1, 0, 0, 0, 0,
+                                                  items[1].lat_deg, items[1].lon_deg, items[1].z_m, 0)
+    (r2,) = dl.handle(wire.to_gcs(legacy), 0.0)
+    assert r2.seq == 2
+    (ack,) = dl.handle(wire.to_gcs(items[2].to_message(255, 190)), 0.0)
+    assert ack.get_type() == "MISSION_ACK" and ack.type == mavlink.MAV_MISSION_ACCEPTED
+    got = dl.items
+    assert got[0] == items[0] and got[2] == items[2]
+    # legacy float degrees: float32 on the wire costs < 1e-5 deg
+    assert abs(got[1].x_degE7 - items[1].x_degE7) < 100 and abs(got[1].y_degE7 - items[1].y_degE7) < 100
+    empty = DownloadTransfer(VEH)
+    run(empty, RefVehicle())
+    assert empty.result is TransferResult.SUCCESS and empty.items == ()
+
+
+def test_download_error_ack():
+    wire = Wire()
+    dl = DownloadTransfer(VEH)
+    dl.start(0.0)
+    dl.handle(wire.to_gcs(mavlink.MAVLink_mission_ack_message(255, 190, mavlink.MAV_MISSION_DENIED, 0)), 0.1)
+    assert dl.result is TransferResult.VEHICLE_ERROR and dl.error.mav_result == mavlink.MAV_MISSION_DENIED
+
+
+# ------------------------------------------------------------------ clear
+
+
+def test_clear_success_and_timeout():
+    v = RefVehicle(mission=make_items(3))
+    c = ClearTransfer(VEH)
+    run(c, v)
+    assert c.result is TransferResult.SUCCESS and v.mission == []
+    c = ClearTransfer(VEH)
+    c.start(0.0)
+    msgs = 1
+    now = 0.0
+    while not c.done:
+        now += TIMEOUT_S
+        msgs += len(c.poll(now))
+    assert c.result is TransferResult.TIMEOUT and msgs == RETRIES + 1
+    assert now == pytest.approx((RETRIES + 1) * TIMEOUT_S)
+
+
+# ------------------------------------------------------------------ properties
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(0, 12), legacy=st.booleans(),
+       drops=st.lists(st.tuples(st.booleans(), st.integers(0, 40)), max_size=RETRIES, unique_by=lambda d: d))
+def test_property_upload_survives_any_loss_within_retry_budget(n, legacy, drops):
+    """Up to RETRIES lost packets anywhere, either direction: the vehicle ends with exactly the items."""
+    g2v = [False] * 41
+    v2g = [False] * 41
+    for to_vehicle, idx in drops:
+        (g2v if to_vehicle else v2g)[idx] = True
+    items = make_items(n)
+    v = RefVehicle(mission=make_items(2, seed=9), legacy_requests=legacy)
+    up = UploadTransfer(VEH, items)
+    run(up, v, g2v, v2g)
+    assert up.result is TransferResult.SUCCESS
+    assert v.mission == items
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(0, 12),
+       drops=st.lists(st.tuples(st.booleans(), st.integers(0, 40)), max_size=RETRIES, unique_by=lambda d: d))
+def test_property_download_survives_any_loss_within_retry_budget(n, drops):
+    g2v = [False] * 41
+    v2g = [False] * 41
+    for to_vehicle, idx in drops:
+        (g2v if to_vehicle else v2g)[idx] = True
+    items = make_items(n, seed=5)
+    dl = DownloadTransfer(VEH)
+    run(dl, RefVehicle(mission=items), g2v, v2g)
+    assert dl.result is TransferResult.SUCCESS and dl.items == tuple(items)
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(1, 10), g2v=st.lists(st.booleans(), max_size=80), v2g=st.lists(st.booleans(), max_size=80))
+def test_property_any_loss_never_reports_success_with_a_wrong_mission(n, g2v, v2g):
+    """Arbitrary loss: the transfer ends in bounded time, and SUCCESS implies the vehicle holds the items."""
+    items = make_items(n, seed=1)
+    old = make_items(3, seed=2)
+    v = RefVehicle(mission=old)
+    up = UploadTransfer(VEH, items)
+    t, _ = run(up, v, g2v, v2g)
+    assert t <= (n + 1) * (RETRIES + 1) * TIMEOUT_S
+    if up.result is TransferResult.SUCCESS:
+        assert v.mission == items
+    else:
+        assert up.result is TransferResult.TIMEOUT
+        assert v.mission in (old, items)  # the mission in force is never a mix
