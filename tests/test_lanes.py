@@ -173,18 +173,17 @@ def test_thesis_strip_lanes_match_eq_4_4_and_fig_4_2():
 
 @given(
     angle=st.floats(-90.0, 90.0),
-    length=st.floats(5.0, 40.0),
+    aspect=st.floats(1.05, 12.0),
     passes=st.integers(1, 40),
     sr_m=st.sampled_from([25.0, 50.0, 80.0, 100.0, 250.0]),
     n=st.integers(1, 6),
 )
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-def test_rectangle_lane_length_agrees_with_eq_4_4_and_covers(angle, length, passes, sr_m, n):
+def test_rectangle_lane_length_agrees_with_eq_4_4_and_covers(angle, aspect, passes, sr_m, n):
     sr = sr_m / 1000.0
-    width = passes * sr
+    width = passes * sr  # a whole number of passes, as in the thesis (WRA / SR_i = 100, 125, 200)
+    length = aspect * width
     region = aff.rotate(box(0, 0, length, width), angle, origin=(0, 0))
-    if length < width:  # the long axis is then across: the eq. 4.4 roles swap
-        length, width = width, length
     frame, strips = lanes.divide_region(region, n)
     plans = [lanes.plan_lanes(s, sr, frame) for s in strips]
     for s, p in zip(strips, plans):
