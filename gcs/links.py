@@ -1,0 +1,391 @@
+"""MAVLink 2 over UDP for the GCS: listen and/or connect out, per-peer decoding (SPEC 7 "Links", SPEC 10).
+
+:class:`MavlinkLink` is an asyncio ``DatagramProtocol`` owner with pymavlink used only as a
+codec (``ardupilotmega.MAVLink(None, srcSystem=255, srcComponent=190)``, ``msg.pack``,
+``parse_buffer``; STYLE 8):
+
+- ``listen="udpin:HOST:PORT"`` binds one socket that any number of vehicles send to (the
+  PX4-style udpout of each vehicle); ``connect=["udpout:HOST:PORT", ...]`` sends to fixed
+  addresses from an ephemeral socket (a vehicle or a router that waits to be talked to).
+- One parser per peer address, reset at every datagram (UDP carries whole packets), so
+  interleaved streams never corrupt each other and a truncated or random datagram cannot
+  swallow the next one.  Malformed, truncated, unknown-id, foreign (from our own system id, or
+  addressed to another system) and random datagrams are dropped and counted
+  (:class:`LinkStats`); nothing a peer sends raises out of the protocol.
+- Routes: every accepted message from system S records the address it came from; ``send(msg,
+  sysid=S)`` goes there (or to the ``connect`` targets while S is unknown).
+- MAVLink 2 signing (optional): with ``signing_key`` (32 bytes; :func:`signing_key_from_passphrase`
+  derives one the way MAVProxy does) every outgoing packet is signed and unsigned or wrongly
+  signed packets are rejected and counted.  The key is never logged or shown in ``repr``.
+- Every accepted packet in and every packet out is appended to the .tlog (:mod:`gcs.tlog`).
+  Rejected datagrams are counted, not logged: raw garbage would break .tlog readers.
+- A GCS HEARTBEAT (MAV_TYPE_GCS) goes to every known peer and target once per second, so
+  vehicles and routers that wait for a GCS learn our address.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hashlib
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable, Sequence
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gcs.tlog import TlogWriter
+
+__all__ = [
+    "Endpoint",
+    "parse_endpoint",
+    "LinkStats",
+    "MavlinkLink",
+    "signing_key_from_passphrase",
+    "GCS_SYSTEM_ID",
+    "GCS_COMPONENT_ID",
+]
+
+log = logging.getLogger(__name__)
+
+GCS_SYSTEM_ID = 255
+GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER  # 190
+MAX_PEERS = 1024  # per-peer parsers kept; the oldest is dropped beyond this
+_SIGNING_EPOCH_S = 1420070400  # 2015-01-01, MAVLink 2 signing timestamps are 10 us units since then
+
+MessageHandler = Callable[[mavlink.MAVLink_message, float], None]
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    mode: str  # "udpin" (bind and listen) | "udpout" (send to)
+    host: str
+    port: int
+
+    def __str__(self) -> str:
+        return f"{self.mode}:{self.host}:{self.port}"
+
+
+def parse_endpoint(text: str) -> Endpoint:
+    """'udpin:HOST:PORT' or 'udpout:HOST:PORT' -> Endpoint; ValueError says what was expected."""
+    parts = str(text).split(":")
+    if len(parts) != 3 or parts[0] not in ("udpin", "udpout") or not parts[1]:
+        raise ValueError(f"expected udpin:HOST:PORT or udpout:HOST:PORT, got {text!r}")
+    try:
+        port = int(parts[2])
+    except ValueError:
+        raise ValueError(f"expected a port number in {text!r}") from None
+    if not (0 <= port <= 65535) or (parts[0] == "udpout" and port == 0):
+        raise ValueError(f"port out of range in {text!r}")
+    return Endpoint(parts[0], parts[1], port)
+
+
+def signing_key_from_passphrase(passphrase: str) -> bytes:
+    """32-byte MAVLink 2 signing key = SHA-256 of the passphrase (MAVProxy's ``signing setup``)."""
+    return hashlib.sha256(passphrase.encode("utf-8")).digest()
+
+
+@dataclass(frozen=True)
+class LinkStats:
+    datagrams_in: int = 0
+    datagrams_out: int = 0
+    messages_in: int = 0  # accepted packets
+    messages_out: int = 0
+    bad_datagrams: int = 0  # datagrams that yielded no accepted packet
+    bad_packets: int = 0  # bad prefix / CRC / length / truncated
+    unknown_messages: int = 0  # valid framing, message id not in the dialect
+    foreign_messages: int = 0  # from our own system id, or addressed to another system
+    unsigned_rejected: int = 0  # signing on, packet unsigned
+    bad_signature_rejected: int = 0  # signing on, signature or timestamp wrong
+    handler_errors: int = 0  # exceptions raised by message handlers (logged, swallowed)
+    socket_errors: int = 0
+    unroutable: int = 0  # send() to a system with no known address and no connect target
+
+    @property
+    def dropped(self) -> int:
+        return (self.bad_packets + self.unknown_messages + self.foreign_messages
+                + self.unsigned_rejected + self.bad_signature_rejected)
+
+
+class _Protocol(asyncio.DatagramProtocol):
+    def __init__(self, link: "MavlinkLink", endpoint: Endpoint):
+        self.link = link
+        self.endpoint = endpoint
+        self.transport: asyncio.DatagramTransport | None = None
+
+    def connection_made(self, transport):
+        self.transport = transport
+
+    def datagram_received(self, data: bytes, addr):
+        self.link._on_datagram(self, data, addr)
+
+    def error_received(self, exc):
+        self.link._counts["socket_errors"] += 1
+
+
+def _new_codec(system_id: int, component_id: int) -> mavlink.MAVLink:
+    mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+    mav.robust_parsing = True
+    return mav
+
+
+class MavlinkLink:
+    """UDP MAVLink link of the GCS. Use ``async with MavlinkLink(listen=...) as link:``."""
+
+    def __init__(self, *, listen: str | None = None, connect: Sequence[str] = (),
+                 tlog: str | Path | TlogWriter | None = None, signing_key: bytes | None = None,
+                 system_id: int = GCS_SYSTEM_ID, component_id: int = GCS_COMPONENT_ID,
+                 heartbeat_period_s: float | None = 1.0, clock: Callable[[], float] = time.monotonic):
+        if listen is None and not connect:
+            raise ValueError("expected listen='udpin:HOST:PORT' and/or connect=['udpout:HOST:PORT', ...]")
+        self.listen_endpoint = parse_endpoint(listen) if listen is not None else None
+        if self.listen_endpoint is not None and self.listen_endpoint.mode != "udpin":
+            raise ValueError(f"listen: expected udpin:HOST:PORT, got {listen!r}")
+        self.connect_endpoints = tuple(parse_endpoint(c) for c in connect)
+        for ep in self.connect_endpoints:
+            if ep.mode != "udpout":
+                raise ValueError(f"connect: expected udpout:HOST:PORT, got {ep}")
+        if signing_key is not None:
+            signing_key = bytes(signing_key)
+            if len(signing_key) != 32:
+                raise ValueError("signing_key: expected 32 bytes (see signing_key_from_passphrase)")
+        self._signing_key = signing_key
+        self.system_id = system_id
+        self.component_id = component_id
+        self.heartbeat_period_s = heartbeat_period_s
+        self.clock = clock
+        self._tlog_arg = tlog
+        self.tlog: TlogWriter | None = None
+        self._own_tlog = False
+        self._encoder = self._make_codec()
+        self._parsers: dict[tuple[int, tuple], mavlink.MAVLink] = {}
+        self._protocols: list[_Protocol] = []
+        self._listen_proto: _Protocol | None = None
+        self._targets: list[tuple[_Protocol, tuple]] = []  # (protocol, (host, port)) of connect endpoints
+        self._routes: dict[int, tuple[_Protocol, tuple]] = {}
+        self._handlers: list[MessageHandler] = []
+        self._heartbeat_task: asyncio.Task | None = None
+        self._counts = {f: 0 for f in LinkStats.__dataclass_fields__}
+        self._open = False
+
+    def __repr__(self) -> str:  # never shows the signing key
+        eps = [str(e) for e in ((self.listen_endpoint,) if self.listen_endpoint else ()) + self.connect_endpoints]
+        return f"MavlinkLink({', '.join(eps)}, signing={'on' if self._signing_key else 'off'})"
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def _make_codec(self) -> mavlink.MAVLink:
+        mav = _new_codec(self.system_id, self.component_id)
+        if self._signing_key is not None:
+            mav.signing.secret_key = self._signing_key
+            mav.signing.sign_outgoing = True
+            mav.signing.link_id = 0
+            mav.signing.timestamp = int((time.time() - _SIGNING_EPOCH_S) * 100_000)
+            mav.signing.allow_unsigned_callback = lambda _mav, _msgid: False
+        return mav
+
+    async def open(self) -> "MavlinkLink":
+        if self._open:
+            return self
+        loop = asyncio.get_running_loop()
+        try:
+            if self.listen_endpoint is not None:
+                ep = self.listen_endpoint
+                _, proto = await loop.create_datagram_endpoint(lambda: _Protocol(self, ep), local_addr=(ep.host, ep.port))
+                self._listen_proto = proto
+                self._protocols.append(proto)
+            for ep in self.connect_endpoints:
+                bind_host = "127.0.0.1" if ep.host in ("127.0.0.1", "localhost") else "0.0.0.0"
+                _, proto = await loop.create_datagram_endpoint(lambda ep=ep: _Protocol(self, ep), local_addr=(bind_host, 0))
+                self._protocols.append(proto)
+                self._targets.append((proto, (ep.host, ep.port)))
+        except OSError:
+            self._close_transports()
+            raise
+        if isinstance(self._tlog_arg, TlogWriter):
+            self.tlog = self._tlog_arg
+        elif self._tlog_arg is not None:
+            self.tlog = TlogWriter(self._tlog_arg)
+            self._own_tlog = True
+        self._open = True
+        if self.heartbeat_period_s:
+            self._heartbeat_task = asyncio.create_task(self._heartbeat_loop(), name="gcs-heartbeat")
+        return self
+
+    def _close_transports(self) -> None:
+        for p in self._protocols:
+            if p.transport is not None:
+                p.transport.close()
+        self._protocols.clear()
+        self._targets.clear()
+        self._listen_proto = None
+
+    async def close(self) -> None:
+        if self._heartbeat_task is not None:
+            self._heartbeat_task.cancel()
+            try:
+                await self._heartbeat_task
+            except asyncio.CancelledError:
+                pass
+            self._heartbeat_task = None
+        self._close_transports()
+        if self.tlog is not None:
+            if self._own_tlog:
+                self.tlog.close()
+            else:
+                self.tlog.flush()
+        self._open = False
+
+    async def __aenter__(self) -> "MavlinkLink":
+        return await self.open()
+
+    async def __aexit__(self, *exc) -> None:
+        await self.close()
+
+    async def _heartbeat_loop(self) -> None:
+        hb = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                              mavlink.MAV_STATE_ACTIVE, 3)
+        while self.heartbeat_period_s:
+            self.send(hb)
+            await asyncio.sleep(self.heartbeat_period_s)
+
+    # ------------------------------------------------------------------ info
+
+    @property
+    def local_address(self) -> tuple[str, int] | None:
+        """(host, port) the listen socket is bound to (useful with port 0)."""
+        if self._listen_proto is None or self._listen_proto.transport is None:
+            return None
+        return self._listen_proto.transport.get_extra_info("sockname")[:2]
+
+    @property
+    def stats(self) -> LinkStats:
+        return LinkStats(**self._counts)
+
+    @property
+    def signing(self) -> bool:
+        return self._signing_key is not None
+
+    def route(self, sysid: int) -> tuple[str, int] | None:
+        r = self._routes.get(sysid)
+        return None if r is None else r[1]
+
+    @property
+    def systems(self) -> list[int]:
+        return sorted(self._routes)
+
+    def add_handler(self, handler: MessageHandler) -> Callable[[], None]:
+        """Call ``handler(msg, now)`` for every accepted message; returns a function that removes it."""
+        self._handlers.append(handler)
+        return lambda: self._handlers.remove(handler) if handler in self._handlers else None
+
+    # ------------------------------------------------------------------ receive
+
+    def _parser_for(self, proto: _Protocol, addr) -> mavlink.MAVLink:
+        key = (id(proto), addr)
+        mav = self._parsers.get(key)
+        if mav is None:
+            if len(self._parsers) >= MAX_PEERS:
+                self._parsers.pop(next(iter(self._parsers)))
+            mav = self._make_codec()
+            self._parsers[key] = mav
+        return mav
+
+    def _on_datagram(self, proto: _Protocol, data: bytes, addr) -> None:
+        c = self._counts
+        c["datagrams_in"] += 1
+        now = self.clock()
+        mav = self._parser_for(proto, addr)
+        # a datagram carries whole packets: start clean so leftovers of a bad one cannot leak
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+        mav.have_prefix_error = False
+        bad_sig0, reject0 = mav.signing.badsig_count, mav.signing.reject_count
+        try:
+            msgs = mav.parse_buffer(data) or []
+        except Exception:  # pymavlink raises on some malformed inputs even in robust mode
+            msgs = []
+            c["bad_packets"] += 1
+        bad_sig = mav.signing.badsig_count - bad_sig0
+        unsigned = (mav.signing.reject_count - reject0) - bad_sig
+        c["bad_signature_rejected"] += bad_sig
+        c["unsigned_rejected"] += unsigned
+        sig_rejects = bad_sig + unsigned
+        if mav.buf_len() > 0:
+            c["bad_packets"] += 1  # truncated tail
+        accepted = 0
+        for m in msgs:
+            if isinstance(m, mavlink.MAVLink_bad_data):
+                if sig_rejects > 0 and "signature" in str(getattr(m, "reason", "")).lower():
+                    sig_rejects -= 1
+                else:
+                    c["bad_packets"] += 1
+                continue
+            if isinstance(m, mavlink.MAVLink_unknown):
+                c["unknown_messages"] += 1
+                continue
+            src = m.get_srcSystem()
+            target = getattr(m, "target_system", 0)
+            if src == self.system_id or target not in (0, self.system_id):
+                c["foreign_messages"] += 1
+                continue
+            accepted += 1
+            c["messages_in"] += 1
+            self._routes[src] = (proto, addr)
+            if self.tlog is not None:
+                self.tlog.write(bytes(m.get_msgbuf()))
+            for h in tuple(self._handlers):
+                try:
+                    h(m, now)
+                except Exception:
+                    c["handler_errors"] += 1
+                    log.exception("message handler failed on %s", m.get_type())
+        if accepted == 0:
+            c["bad_datagrams"] += 1
+
+    # ------------------------------------------------------------------ send
+
+    def pack(self, msg: mavlink.MAVLink_message) -> bytes:
+        """Encode with the GCS's system/component id, sequence number and (optional) signature."""
+        buf = bytes(msg.pack(self._encoder))
+        self._encoder.seq = (self._encoder.seq + 1) % 256
+        return buf
+
+    def _destinations(self, sysid: int | None) -> list[tuple[_Protocol, tuple]]:
+        if sysid is None:
+            seen, out = set(), []
+            for proto, addr in list(self._routes.values()) + self._targets:
+                if (id(proto), addr) not in seen:
+                    seen.add((id(proto), addr))
+                    out.append((proto, addr))
+            return out
+        r = self._routes.get(sysid)
+        return [r] if r is not None else list(self._targets)
+
+    def send(self, msg: mavlink.MAVLink_message, sysid: int | None = None) -> int:
+        """Send ``msg`` to system ``sysid`` (None: every known peer and connect target); datagrams sent."""
+        dests = self._destinations(sysid)
+        if not dests:
+            if sysid is not None:
+                self._counts["unroutable"] += 1
+            return 0
+        buf = self.pack(msg)
+        if self.tlog is not None:
+            self.tlog.write(buf)
+        self._counts["messages_out"] += 1
+        sent = 0
+        for proto, addr in dests:
+            if proto.transport is None or proto.transport.is_closing():
+                continue
+            try:
+                proto.transport.sendto(buf, addr)
+                sent += 1
+            except OSError:
+                self._counts["socket_errors"] += 1
+        self._counts["datagrams_out"] += sent
+        return sent
+
+    def send_many(self, msgs: Iterable[mavlink.MAVLink_message], sysid: int | None = None) -> int:
+        return sum(self.send(m, sysid) for m in msgs)

@@ -1,0 +1,460 @@
+"""Per-vehicle telemetry state and events, sans-I/O (SPEC 7 "Links", 6.2 event timing, 6.4 fault status).
+
+:class:`TelemetryStore` is fed every accepted message (``update(msg, now) -> list[event]``) and
+the clock (``poll(now) -> list[event]``); ``now`` is the GCS's monotonic clock in seconds.
+It keeps, per system id: autopilot and link health (discovered by HEARTBEAT; *lost* after
+``link_lost_s`` = 3.5 s without one, QGroundControl's figure, *regained* on the next), position
+(GLOBAL_POSITION_INT, plus local east-north km through :func:`planner.geodesy.geodetic_to_enu_km`
+when an origin is given), heading, air/ground speed (VFR_HUD), the vehicle's simulated time
+(``time_boot_ms`` of SYSTEM_TIME and the stamped messages), mission progress (MISSION_CURRENT,
+MISSION_ITEM_REACHED), parameters (PARAM_VALUE) and its limits: AIRSPEED_MIN / AIRSPEED_MAX (m/s,
+ArduPlane's names) and the sensor-range parameter (:data:`SENSOR_RANGE_PARAMS`).
+
+Event time stamps (SPEC 6.2): a vehicle sends each MISSION_ITEM_REACHED, fault PARAM_VALUE and
+STATUSTEXT immediately followed by a SYSTEM_TIME whose ``time_boot_ms`` is the event's simulated
+instant and a GLOBAL_POSITION_INT stamped at that instant.  Such events are held until that
+pair arrives and carry its time and position.  If another message comes first (a vehicle that
+does not follow the convention), or ``event_hold_s`` passes, they are released with the latest
+known time and position.
+
+ArduPilot (HEARTBEAT.autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA) keeps home at mission item 0:
+every mission seq this module reports (``mission_seq``, ``MissionItemReached.seq``) is a *plan*
+seq (raw seq - 1 there; ``raw_seq`` keeps the wire value).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from planner.geodesy import geodetic_to_enu_km
+from planner.scenario import Origin
+
+__all__ = [
+    "LINK_LOST_S",
+    "SENSOR_RANGE_PARAMS",
+    "Position",
+    "VehicleLimits",
+    "VehicleState",
+    "VehicleDiscovered",
+    "LinkLost",
+    "LinkRegained",
+    "ParamChanged",
+    "LimitsChanged",
+    "MissionItemReached",
+    "MissionProgress",
+    "StatusText",
+    "TelemetryEvent",
+    "TelemetryStore",
+]
+
+LINK_LOST_S = 3.5
+EVENT_HOLD_S = 0.5
+SPEED_MIN_PARAM = "AIRSPEED_MIN"
+SPEED_MAX_PARAM = "AIRSPEED_MAX"
+#: sensor-range parameter names understood, first match wins (m)
+SENSOR_RANGE_PARAMS = ("SENSOR_RANGE", "SENSOR_RANGE_M")  # mavlink_sim: SENSOR_RANGE
+
+
+@dataclass(frozen=True)
+class Position:
+    lat_deg: float
+    lon_deg: float
+    alt_msl_m: float
+    relative_alt_m: float
+    xy_km: tuple[float, float] | None  # local east-north km (None without an origin)
+
+
+@dataclass(frozen=True)
+class VehicleLimits:
+    v_min_mps: float | None = None
+    v_max_mps: float | None = None
+    sensor_range_m: float | None = None
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    """Snapshot of one vehicle (``TelemetryStore.state(sysid)``)."""
+
+    sysid: int
+    component_id: int
+    autopilot: int | None
+    vehicle_type: int | None
+    is_ardupilot: bool
+    link_ok: bool
+    discovered: bool  # a HEARTBEAT has been seen
+    last_heartbeat_at_s: float | None  # GCS clock
+    silent_s: float | None  # GCS clock seconds since the last HEARTBEAT
+    time_boot_s: float | None  # the vehicle's (simulated) time of its latest stamped message
+    position: Position | None
+    heading_deg: float | None
+    airspeed_mps: float | None
+    groundspeed_mps: float | None
+    mission_seq: int | None  # plan seq (ArduPilot's home excluded)
+    mission_total: int | None  # plan items (ArduPilot's home excluded)
+    mission_state: int | None  # MISSION_STATE enum
+    last_reached_seq: int | None
+    last_reached_time_boot_s: float | None
+    limits: VehicleLimits
+    home: Position | None
+    system_status: int | None
+    sensors_health: int | None
+
+
+# ------------------------------------------------------------------ events
+
+
+@dataclass(frozen=True)
+class VehicleDiscovered:
+    sysid: int
+    autopilot: int
+    vehicle_type: int
+    at_s: float
+
+
+@dataclass(frozen=True)
+class LinkLost:
+    sysid: int
+    silent_s: float
+    at_s: float
+
+
+@dataclass(frozen=True)
+class LinkRegained:
+    sysid: int
+    outage_s: float
+    at_s: float
+
+
+@dataclass(frozen=True)
+class ParamChanged:
+    sysid: int
+    name: str
+    value: float
+    previous: float | None  # None: first value seen
+    time_boot_s: float | None
+    position: Position | None
+    at_s: float
+
+
+@dataclass(frozen=True)
+class LimitsChanged:
+    sysid: int
+    limits: VehicleLimits
+    previous: VehicleLimits
+    time_boot_s: float | None
+    position: Position | None
+    at_s: float
+
+
+@dataclass(frozen=True)
+class MissionItemReached:
+    sysid: int
+    seq: int  # plan seq
+    raw_seq: int
+    time_boot_s: float | None  # the vehicle's simulated instant of arrival
+    position: Position | None
+    at_s: float
+
+
+@dataclass(frozen=True)
+class MissionProgress:
+    sysid: int
+    seq: int  # plan seq of the current item
+    total: int
+    mission_state: int
+    at_s: float
+
+
+@dataclass(frozen=True)
+class StatusText:
+    sysid: int
+    severity: int
+    text: str
+    time_boot_s: float | None
+    position: Position | None
+    at_s: float
+
+
+TelemetryEvent = (VehicleDiscovered | LinkLost | LinkRegained | ParamChanged | LimitsChanged
+                  | MissionItemReached | MissionProgress | StatusText)
+
+_STAMPED = (ParamChanged, LimitsChanged, MissionItemReached, StatusText)
+
+
+@dataclass
+class _Record:
+    sysid: int
+    component_id: int = 1
+    autopilot: int | None = None
+    vehicle_type: int | None = None
+    last_hb: float | None = None
+    link_ok: bool = False
+    lost_at: float | None = None
+    time_boot_s: float | None = None
+    gpi: tuple | None = None  # (lat_e7, lon_e7, alt_mm, rel_alt_mm, hdg_cdeg)
+    heading_deg: float | None = None
+    airspeed: float | None = None
+    groundspeed: float | None = None
+    mission_seq_raw: int | None = None
+    mission_total_raw: int | None = None
+    mission_state: int | None = None
+    reached_raw: int | None = None
+    reached_time_s: float | None = None
+    params: dict = field(default_factory=dict)
+    home: tuple | None = None  # (lat_e7, lon_e7, alt_mm)
+    system_status: int | None = None
+    sensors_health: int | None = None
+    pending: list = field(default_factory=list)  # [(cls, kwargs)]
+    pending_time: float | None = None
+    pending_since: float = 0.0
+
+    @property
+    def seq_offset(self) -> int:
+        return 1 if self.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA else 0
+
+
+class TelemetryStore:
+    """Vehicle states from messages; events returned by ``update``/``poll`` in order of occurrence."""
+
+    def __init__(self, *, origin: Origin | None = None, link_lost_s: float = LINK_LOST_S,
+                 event_hold_s: float = EVENT_HOLD_S, sensor_range_params: tuple[str, ...] = SENSOR_RANGE_PARAMS,
+                 own_system: int = 255):
+        if not link_lost_s > 0:
+            raise ValueError(f"link_lost_s: expected > 0, got {link_lost_s}")
+        self.origin = origin
+        self.link_lost_s = float(link_lost_s)
+        self.event_hold_s = float(event_hold_s)
+        self.sensor_range_params = tuple(sensor_range_params)
+        self.own_system = own_system
+        self._rec: dict[int, _Record] = {}
+        self._handlers = {
+            "HEARTBEAT": self._heartbeat,
+            "GLOBAL_POSITION_INT": self._gpi,
+            "SYSTEM_TIME": self._system_time,
+            "VFR_HUD": self._vfr_hud,
+            "ATTITUDE": self._attitude,
+            "MISSION_CURRENT": self._mission_current,
+            "MISSION_ITEM_REACHED": self._reached,
+            "PARAM_VALUE": self._param_value,
+            "STATUSTEXT": self._statustext,
+            "HOME_POSITION": self._home,
+            "SYS_STATUS": self._sys_status,
+        }
+
+    # ------------------------------------------------------------------ queries
+
+    @property
+    def sysids(self) -> list[int]:
+        """Discovered vehicles (HEARTBEAT seen), sorted."""
+        return sorted(s for s, r in self._rec.items() if r.last_hb is not None)
+
+    def __contains__(self, sysid: int) -> bool:
+        r = self._rec.get(sysid)
+        return r is not None and r.last_hb is not None
+
+    def is_ardupilot(self, sysid: int) -> bool:
+        r = self._rec.get(sysid)
+        return r is not None and r.seq_offset == 1
+
+    def param(self, sysid: int, name: str) -> float | None:
+        r = self._rec.get(sysid)
+        return None if r is None else r.params.get(name)
+
+    def params(self, sysid: int) -> dict[str, float]:
+        r = self._rec.get(sysid)
+        return {} if r is None else dict(r.params)
+
+    def limits(self, sysid: int) -> VehicleLimits:
+        r = self._rec.get(sysid)
+        return VehicleLimits() if r is None else self._limits(r)
+
+    def _limits(self, r: _Record) -> VehicleLimits:
+        sr = next((r.params[n] for n in self.sensor_range_params if n in r.params), None)
+        return VehicleLimits(r.params.get(SPEED_MIN_PARAM), r.params.get(SPEED_MAX_PARAM), sr)
+
+    def _position(self, gpi: tuple | None) -> Position | None:
+        if gpi is None:
+            return None
+        lat, lon, alt_mm, rel_mm = gpi[0] / 1e7, gpi[1] / 1e7, gpi[2] / 1000.0, gpi[3] / 1000.0
+        xy = None
+        if self.origin is not None:
+            e = geodetic_to_enu_km(self.origin, lat, lon, alt_mm)
+            xy = (float(e[0]), float(e[1]))
+        return Position(lat, lon, alt_mm, rel_mm, xy)
+
+    def state(self, sysid: int, now: float | None = None) -> VehicleState:
+        r = self._rec.get(sysid)
+        if r is None:
+            raise KeyError(f"no telemetry from system {sysid}")
+        off = r.seq_offset
+        home = None
+        if r.home is not None:
+            home = self._position((r.home[0], r.home[1], r.home[2], 0))
+        return VehicleState(
+            sysid=r.sysid, component_id=r.component_id, autopilot=r.autopilot, vehicle_type=r.vehicle_type,
+            is_ardupilot=off == 1, link_ok=r.link_ok, discovered=r.last_hb is not None,
+            last_heartbeat_at_s=r.last_hb,
+            silent_s=None if (r.last_hb is None or now is None) else max(0.0, now - r.last_hb),
+            time_boot_s=r.time_boot_s, position=self._position(r.gpi), heading_deg=r.heading_deg,
+            airspeed_mps=r.airspeed, groundspeed_mps=r.groundspeed,
+            mission_seq=None if r.mission_seq_raw is None else r.mission_seq_raw - off,
+            mission_total=None if r.mission_total_raw is None else max(0, r.mission_total_raw - off),
+            mission_state=r.mission_state,
+            last_reached_seq=None if r.reached_raw is None else r.reached_raw - off,
+            last_reached_time_boot_s=r.reached_time_s, limits=self._limits(r), home=home,
+            system_status=r.system_status, sensors_health=r.sensors_health,
+        )
+
+    def states(self, now: float | None = None) -> dict[int, VehicleState]:
+        return {s: self.state(s, now) for s in self.sysids}
+
+    # ------------------------------------------------------------------ feeding
+
+    def update(self, msg, now: float) -> list:
+        """Take one accepted message; returns the events it completes (possibly none)."""
+        src = msg.get_srcSystem()
+        if src == self.own_system or src == 0:
+            return []
+        kind = msg.get_type()
+        if kind == "HEARTBEAT" and (msg.type == mavlink.MAV_TYPE_GCS or msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID):
+            return []  # another GCS or a non-autopilot component
+        r = self._rec.get(src)
+        if r is None:
+            r = self._rec[src] = _Record(sysid=src, component_id=msg.get_srcComponent())
+        events: list = []
+        handler = self._handlers.get(kind)
+        if r.pending and kind not in ("SYSTEM_TIME", "GLOBAL_POSITION_INT") and not (
+                kind in ("MISSION_ITEM_REACHED", "PARAM_VALUE", "STATUSTEXT") and r.pending_time is None):
+            events += self._flush(r)
+        if handler is not None:
+            events += handler(r, msg, now) or []
+        return events
+
+    def poll(self, now: float) -> list:
+        """Link-loss detection and release of held events; call a few times per second."""
+        events: list = []
+        for r in self._rec.values():
+            if r.pending and now - r.pending_since >= self.event_hold_s:
+                events += self._flush(r)
+            if r.link_ok and r.last_hb is not None and now - r.last_hb > self.link_lost_s:
+                r.link_ok = False
+                r.lost_at = now
+                events.append(LinkLost(r.sysid, now - r.last_hb, now))
+        return events
+
+    # ------------------------------------------------------------------ stamped events
+
+    def _hold(self, r: _Record, cls, now: float, **kw) -> None:
+        if not r.pending:
+            r.pending_since = now
+            r.pending_time = None
+        r.pending.append((cls, dict(kw, at_s=now)))
+
+    def _flush(self, r: _Record, position: Position | None = None) -> list:
+        t = r.pending_time if r.pending_time is not None else r.time_boot_s
+        pos = position if position is not None else self._position(r.gpi)
+        out = []
+        for cls, kw in r.pending:
+            if cls is MissionItemReached:
+                r.reached_time_s = t
+            out.append(cls(**kw, time_boot_s=t, position=pos))
+        r.pending = []
+        r.pending_time = None
+        return out
+
+    # ------------------------------------------------------------------ message handlers
+
+    def _heartbeat(self, r: _Record, m, now: float):
+        first = r.last_hb is None
+        r.autopilot, r.vehicle_type = m.autopilot, m.type
+        r.system_status = m.system_status
+        r.component_id = m.get_srcComponent()
+        r.last_hb = now
+        out = []
+        if first:
+            out.append(VehicleDiscovered(r.sysid, m.autopilot, m.type, now))
+        if not r.link_ok:
+            if not first and r.lost_at is not None:
+                out.append(LinkRegained(r.sysid, now - r.lost_at, now))
+            r.link_ok = True
+            r.lost_at = None
+        return out
+
+    def _stamp(self, r: _Record, time_boot_ms: int) -> None:
+        r.time_boot_s = time_boot_ms / 1000.0
+
+    def _gpi(self, r: _Record, m, now: float):
+        r.gpi = (m.lat, m.lon, m.alt, m.relative_alt)
+        if m.hdg != 65535:
+            r.heading_deg = m.hdg / 100.0
+        self._stamp(r, m.time_boot_ms)
+        if r.pending:
+            if r.pending_time is None:
+                r.pending_time = m.time_boot_ms / 1000.0
+            return self._flush(r, self._position(r.gpi))
+        return None
+
+    def _system_time(self, r: _Record, m, now: float):
+        self._stamp(r, m.time_boot_ms)
+        if r.pending and r.pending_time is None:
+            r.pending_time = m.time_boot_ms / 1000.0
+        return None
+
+    def _vfr_hud(self, r: _Record, m, now: float):
+        r.airspeed, r.groundspeed = float(m.airspeed), float(m.groundspeed)
+        if r.heading_deg is None:
+            r.heading_deg = float(m.heading)
+        return None
+
+    def _attitude(self, r: _Record, m, now: float):
+        self._stamp(r, m.time_boot_ms)
+        if r.gpi is None:
+            r.heading_deg = math.degrees(m.yaw) % 360.0
+        return None
+
+    def _mission_current(self, r: _Record, m, now: float):
+        state = getattr(m, "mission_state", 0)
+        total = getattr(m, "total", 0)
+        changed = (m.seq, total, state) != (r.mission_seq_raw, r.mission_total_raw, r.mission_state)
+        r.mission_seq_raw, r.mission_total_raw, r.mission_state = m.seq, total, state
+        if changed:
+            off = r.seq_offset
+            return [MissionProgress(r.sysid, m.seq - off, max(0, total - off), state, now)]
+        return None
+
+    def _reached(self, r: _Record, m, now: float):
+        r.reached_raw = m.seq
+        self._hold(r, MissionItemReached, now, sysid=r.sysid, seq=m.seq - r.seq_offset, raw_seq=m.seq)
+        return None
+
+    def _param_value(self, r: _Record, m, now: float):
+        name = m.param_id.decode("ascii", "replace") if isinstance(m.param_id, bytes) else str(m.param_id)
+        name = name.rstrip("\x00")
+        value = float(m.param_value)
+        prev = r.params.get(name)
+        if prev == value:
+            return None
+        before = self._limits(r)
+        r.params[name] = value
+        self._hold(r, ParamChanged, now, sysid=r.sysid, name=name, value=value, previous=prev)
+        after = self._limits(r)
+        if after != before:
+            self._hold(r, LimitsChanged, now, sysid=r.sysid, limits=after, previous=before)
+        return None
+
+    def _statustext(self, r: _Record, m, now: float):
+        text = m.text.decode("utf-8", "replace") if isinstance(m.text, bytes) else str(m.text)
+        self._hold(r, StatusText, now, sysid=r.sysid, severity=m.severity, text=text.rstrip("\x00"))
+        return None
+
+    def _home(self, r: _Record, m, now: float):
+        r.home = (m.latitude, m.longitude, m.altitude)
+        return None
+
+    def _sys_status(self, r: _Record, m, now: float):
+        r.sensors_health = m.onboard_control_sensors_health
+        return None
