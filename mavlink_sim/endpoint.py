@@ -1,0 +1,201 @@
+"""One MAVLink 2 UDP endpoint per simulated vehicle (SPEC 6.3, 10).
+
+pymavlink is used as a codec only: ``ardupilotmega.MAVLink(None, srcSystem=sysid,
+srcComponent=1)`` packs outgoing messages and ``parse_buffer`` decodes each datagram.
+The socket is non-blocking and owned by the simulator's selector loop.
+
+Addressing (PX4-style "udpout"): everything unsolicited (telemetry, events) goes to the
+GCS address given at construction *and* to every peer that sent this vehicle a valid
+message in the last ``peer_timeout_s`` wall seconds; replies go to whoever asked. So any
+number of vehicles can share one GCS port (MAVProxy, QGroundControl, MAVSDK style).
+
+Robustness: every datagram is parsed on its own (parser state is reset between
+datagrams, so a truncated datagram cannot spoil the next one). Datagrams from which no
+valid message decodes -- random bytes, truncated or corrupted frames (bad CRC / length /
+prefix), messages of unknown id -- are dropped and counted; nothing raises.
+
+Signing (MAVLink 2, https://mavlink.io/en/guide/message_signing.html): with a 32-byte
+key, every outgoing message is signed and every incoming message must carry a valid
+signature (link id, timestamp and replay check by pymavlink); unsigned and wrongly
+signed messages are rejected and counted separately. The key is never logged or shown.
+"""
+
+from __future__ import annotations
+
+import errno
+import socket
+import time
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+__all__ = ["LinkCounters", "UdpEndpoint", "SIGNING_EPOCH_UNIX_S"]
+
+SIGNING_EPOCH_UNIX_S = 1420070400  # 2015-01-01T00:00:00Z, the MAVLink signing epoch
+_MAX_DATAGRAM = 65535
+
+
+@dataclass(frozen=True)
+class LinkCounters:
+    """Counters of one vehicle endpoint (since construction)."""
+
+    datagrams_in: int = 0  # datagrams received
+    messages_in: int = 0  # valid messages decoded
+    dropped_datagrams: int = 0  # datagrams from which no valid message decoded
+    bad_frames: int = 0  # undecodable chunks: bad prefix / CRC / length / truncated
+    unknown_messages: int = 0  # well-framed messages of an id the dialect does not know
+    rejected_unsigned: int = 0  # signing on: unsigned messages rejected
+    rejected_bad_signature: int = 0  # signing on: wrong key / replayed / stale timestamp
+    messages_out: int = 0
+    send_errors: int = 0
+
+
+class UdpEndpoint:
+    """A vehicle's UDP socket and MAVLink codec."""
+
+    def __init__(self, *, sysid: int, compid: int = mavlink.MAV_COMP_ID_AUTOPILOT1,
+                 bind: tuple[str, int] = ("127.0.0.1", 0),
+                 gcs_address: tuple[str, int] | None = ("127.0.0.1", 14550),
+                 signing_key: bytes | None = None, peer_timeout_s: float = 10.0,
+                 max_peers: int = 16):
+        if signing_key is not None and (not isinstance(signing_key, (bytes, bytearray)) or len(signing_key) != 32):
+            raise ValueError("signing_key: expected 32 bytes")
+        self.sysid, self.compid = sysid, compid
+        self.mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.mav.robust_parsing = True
+        self.signing = signing_key is not None
+        if self.signing:
+            self.mav.signing.secret_key = bytes(signing_key)
+            self.mav.signing.sign_outgoing = True
+            self.mav.signing.link_id = 0
+            self.mav.signing.timestamp = int((time.time() - SIGNING_EPOCH_UNIX_S) * 100_000)
+            self.mav.signing.allow_unsigned_callback = None  # reject everything unsigned
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.setblocking(False)
+            self.sock.bind(bind)
+        except OSError:
+            self.sock.close()
+            raise
+        self.gcs_address = _resolve(gcs_address) if gcs_address is not None else None
+        self.peer_timeout_s = peer_timeout_s
+        self.max_peers = max_peers
+        self._peers: dict[tuple[str, int], float] = {}
+        self._c = {f: 0 for f in LinkCounters.__dataclass_fields__}
+
+    def __repr__(self) -> str:  # never shows the key
+        return f"UdpEndpoint(sysid={self.sysid}, port={self.port}, signing={self.signing})"
+
+    @property
+    def port(self) -> int:
+        return self.sock.getsockname()[1]
+
+    @property
+    def address(self) -> tuple[str, int]:
+        return self.sock.getsockname()
+
+    def counters(self) -> LinkCounters:
+        return LinkCounters(**self._c)
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
+
+    def close(self) -> None:
+        self.sock.close()
+
+    # ------------------------------------------------------------------ receive
+    def _reset_parser(self) -> None:
+        m = self.mav
+        m.buf = bytearray()
+        m.buf_index = 0
+        m.expected_length = mavlink.HEADER_LEN_V1 + 2
+        m.have_prefix_error = False
+
+    def decode_datagram(self, data: bytes) -> list:
+        """All valid messages in one datagram (counting what is dropped)."""
+        c = self._c
+        c["datagrams_in"] += 1
+        self._reset_parser()
+        good = []
+        try:
+            msgs = self.mav.parse_buffer(data) or []
+        except Exception:  # noqa: BLE001 - a peer's bytes must never crash the vehicle
+            msgs = None
+            c["bad_frames"] += 1
+        for m in msgs or ():
+            if isinstance(m, mavlink.MAVLink_bad_data):
+                if "signature" in str(getattr(m, "reason", "")):
+                    raw = bytes(m.data)
+                    signed = len(raw) > 2 and raw[0] == mavlink.PROTOCOL_MARKER_V2 and raw[2] & 0x01
+                    c["rejected_bad_signature" if signed else "rejected_unsigned"] += 1
+                else:
+                    c["bad_frames"] += 1
+            elif isinstance(m, mavlink.MAVLink_unknown):
+                c["unknown_messages"] += 1
+            else:
+                good.append(m)
+        if self.mav.buf_len() > 0:  # truncated frame at the end
+            c["bad_frames"] += 1
+        self._reset_parser()
+        if not good:
+            c["dropped_datagrams"] += 1
+        c["messages_in"] += len(good)
+        return good
+
+    def receive(self, now_s: float, max_datagrams: int = 256) -> list[tuple[object, tuple[str, int]]]:
+        """Drain the socket: [(message, sender address), ...]."""
+        out = []
+        for _ in range(max_datagrams):
+            try:
+                data, addr = self.sock.recvfrom(_MAX_DATAGRAM)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError as exc:  # e.g. ECONNREFUSED from an earlier send: ignore
+                if exc.errno in (errno.ECONNREFUSED, errno.ECONNRESET):
+                    continue
+                break
+            msgs = self.decode_datagram(data)
+            if msgs:
+                self._note_peer(addr, now_s)
+                out.extend((m, addr) for m in msgs)
+        return out
+
+    def _note_peer(self, addr, now_s: float) -> None:
+        if addr == self.gcs_address:
+            return
+        self._peers[addr] = now_s
+        if len(self._peers) > self.max_peers:
+            oldest = min(self._peers, key=self._peers.get)
+            del self._peers[oldest]
+
+    def destinations(self, now_s: float) -> list[tuple[str, int]]:
+        """Where unsolicited messages go: the GCS address and live peers."""
+        stale = [a for a, t in self._peers.items() if now_s - t > self.peer_timeout_s]
+        for a in stale:
+            del self._peers[a]
+        dests = [self.gcs_address] if self.gcs_address is not None else []
+        dests.extend(self._peers)
+        return dests
+
+    # ------------------------------------------------------------------ send
+    def pack(self, msg) -> bytes:
+        buf = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        return buf
+
+    def send(self, msg, to: tuple[str, int] | list[tuple[str, int]]) -> None:
+        """Pack once and send to one address or a list of addresses."""
+        buf = self.pack(msg)
+        for addr in ([to] if isinstance(to, tuple) else to):
+            try:
+                self.sock.sendto(buf, addr)
+                self._c["messages_out"] += 1
+            except OSError:
+                self._c["send_errors"] += 1
+
+
+def _resolve(addr: tuple[str, int]) -> tuple[str, int]:
+    host, port = addr
+    if not 0 < int(port) < 65536:
+        raise ValueError(f"gcs_address: expected a port in 1..65535, got {port}")
+    return (socket.gethostbyname(host), int(port))
