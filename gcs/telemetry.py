@@ -279,12 +279,12 @@ class TelemetryStore:
     def _position(self, gpi: tuple | None) -> Position | None:
         if gpi is None:
             return None
-        lat, lon, alt_mm, rel_mm = gpi[0] / 1e7, gpi[1] / 1e7, gpi[2] / 1000.0, gpi[3] / 1000.0
+        lat, lon, alt_m, rel_m = gpi[0] / 1e7, gpi[1] / 1e7, gpi[2] / 1000.0, gpi[3] / 1000.0
         xy = None
         if self.origin is not None:
-            e = geodetic_to_enu_km(self.origin, lat, lon, alt_mm)
+            e = geodetic_to_enu_km(self.origin, lat, lon)  # ground track, as the plan
             xy = (float(e[0]), float(e[1]))
-        return Position(lat, lon, alt_mm, rel_mm, xy)
+        return Position(lat, lon, alt_m, rel_m, xy)
 
     def state(self, sysid: int, now: float | None = None) -> VehicleState:
         r = self._rec.get(sysid)

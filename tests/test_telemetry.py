@@ -1,0 +1,175 @@
+"""gcs.telemetry: discovery, link health under fake time, positions, limits, event stamping."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gcs.telemetry import (
+    LimitsChanged,
+    LinkLost,
+    LinkRegained,
+    MissionItemReached,
+    MissionProgress,
+    ParamChanged,
+    StatusText,
+    TelemetryStore,
+    VehicleDiscovered,
+    VehicleLimits,
+)
+from planner.scenario import Origin
+
+ORIGIN = Origin(45.0, -75.0, 0.0)
+
+
+class Vehicle:
+    def __init__(self, sysid=1, autopilot=mavlink.MAV_AUTOPILOT_GENERIC):
+        self.enc = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        self.dec = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+        self.autopilot = autopilot
+
+    def __call__(self, msg):
+        buf = msg.pack(self.enc)
+        self.enc.seq = (self.enc.seq + 1) % 256
+        (m,) = self.dec.parse_buffer(buf)
+        return m
+
+    def hb(self):
+        return self(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_FIXED_WING, self.autopilot, 0, 0, 4, 3))
+
+    def gpi(self, t_ms, lat_deg, lon_deg, alt_m=1000.0, hdg_deg=90.0):
+        return self(mavlink.MAVLink_global_position_int_message(
+            t_ms, round(lat_deg * 1e7), round(lon_deg * 1e7), round(alt_m * 1000), round(alt_m * 1000), 0, 0, 0,
+            round(hdg_deg * 100)))
+
+    def time(self, t_ms):
+        return self(mavlink.MAVLink_system_time_message(1_700_000_000_000_000 + t_ms * 1000, t_ms))
+
+    def param(self, name, value, index=0, count=10):
+        return self(mavlink.MAVLink_param_value_message(name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32,
+                                                        count, index))
+
+
+def test_discovery_and_link_lost_regained_with_fake_clock():
+    store = TelemetryStore(origin=ORIGIN)
+    v = Vehicle(3)
+    assert store.update(v.hb(), 10.0) == [VehicleDiscovered(3, mavlink.MAV_AUTOPILOT_GENERIC,
+                                                            mavlink.MAV_TYPE_FIXED_WING, 10.0)]
+    assert store.sysids == [3] and store.state(3).link_ok
+    assert store.update(v.hb(), 11.0) == []
+    assert store.poll(11.0 + 3.5) == []  # exactly 3.5 s silent: not yet
+    (lost,) = store.poll(11.0 + 3.51)
+    assert isinstance(lost, LinkLost) and lost.sysid == 3 and lost.silent_s == pytest.approx(3.51)
+    assert not store.state(3).link_ok and store.poll(20.0) == []  # reported once
+    (back,) = store.update(v.hb(), 30.0)
+    assert isinstance(back, LinkRegained) and back.outage_s == pytest.approx(30.0 - 14.51)
+    assert store.state(3, now=31.0).silent_s == pytest.approx(1.0)
+    # a GCS heartbeat (another ground station) is not a vehicle
+    gcs = Vehicle(200)
+    assert store.update(gcs(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
+                                                              0, 0, 4, 3)), 30.0) == []
+    assert 200 not in store
+
+
+def test_link_lost_threshold_is_configurable():
+    store = TelemetryStore(link_lost_s=1.0)
+    store.update(Vehicle(1).hb(), 0.0)
+    assert store.poll(0.99) == []
+    assert isinstance(store.poll(1.01)[0], LinkLost)
+    with pytest.raises(ValueError):
+        TelemetryStore(link_lost_s=0)
+
+
+def test_position_heading_speed_and_local_km():
+    store = TelemetryStore(origin=ORIGIN)
+    v = Vehicle(1)
+    store.update(v.hb(), 0.0)
+    store.update(v.gpi(5000, 45.01, -75.0, alt_m=1000.0, hdg_deg=271.5), 0.1)
+    store.update(v(mavlink.MAVLink_vfr_hud_message(121.0, 118.0, 271, 50, 1000.0, 0.0)), 0.1)
+    s = store.state(1)
+    assert (s.position.lat_deg, s.position.lon_deg, s.position.relative_alt_m) == (45.01, -75.0, 1000.0)
+    # 0.01 deg of latitude at 45 deg: meridian radius M = a(1-e^2)/(1-e^2 sin^2)^1.5
+    a, e2 = 6378.137, 6.69437999014e-3
+    m = a * (1 - e2) / (1 - e2 * 0.5) ** 1.5
+    assert s.position.xy_km[0] == pytest.approx(0.0, abs=1e-6)
+    assert s.position.xy_km[1] == pytest.approx(math.radians(0.01) * m, rel=1e-5)
+    assert s.heading_deg == 271.5 and s.airspeed_mps == 121.0 and s.groundspeed_mps == 118.0
+    assert s.time_boot_s == 5.0
+    assert TelemetryStore().update(Vehicle(1).gpi(1, 45, -75), 0.0) == []  # no origin: fine, no km
+    st2 = TelemetryStore()
+    st2.update(Vehicle(1).gpi(1, 45, -75), 0.0)
+    assert st2.state(1).position.xy_km is None and 1 not in st2  # not discovered without HEARTBEAT
+
+
+def test_reached_event_carries_the_following_system_time_and_position():
+    store = TelemetryStore(origin=ORIGIN)
+    v = Vehicle(2)
+    store.update(v.hb(), 0.0)
+    store.update(v.gpi(100_000, 45.0, -75.0), 0.0)
+    assert store.update(v(mavlink.MAVLink_mission_item_reached_message(4)), 1.0) == []  # held
+    assert store.update(v.time(507_123), 1.0) == []
+    (ev,) = store.update(v.gpi(507_123, 45.2, -74.3), 1.0)
+    assert isinstance(ev, MissionItemReached)
+    assert (ev.sysid, ev.seq, ev.raw_seq, ev.time_boot_s) == (2, 4, 4, 507.123)
+    assert (ev.position.lat_deg, ev.position.lon_deg) == (45.2, -74.3)
+    s = store.state(2)
+    assert s.last_reached_seq == 4 and s.last_reached_time_boot_s == 507.123
+
+
+def test_fault_params_and_statustext_are_stamped_together_and_give_limits():
+    store = TelemetryStore(origin=ORIGIN)
+    v = Vehicle(1)
+    store.update(v.hb(), 0.0)
+    # initial parameter list: first values are events too (previous None), stamped by the next message
+    for i, (n, x) in enumerate([("AIRSPEED_MIN", 89.0), ("AIRSPEED_MAX", 220.0), ("SENSOR_RANGE", 100.0)]):
+        store.update(v.param(n, x, i, 3), 0.1)
+    first = store.update(v.hb(), 0.2)
+    assert [type(e) for e in first] == [ParamChanged, LimitsChanged] * 3
+    assert first[-1].limits == VehicleLimits(89.0, 220.0, 100.0)
+    # the same values again (a re-read) change nothing
+    assert store.update(v.param("AIRSPEED_MAX", 220.0, 1, 3), 0.3) == []
+    store.update(v.gpi(90_000, 45.0, -75.0), 0.3)
+    # the fault at simulated t = 100.0 s
+    store.update(v.param("AIRSPEED_MAX", 120.0, 1, 3), 5.0)
+    store.update(v(mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_WARNING, b"actuator fault k=0.545")), 5.0)
+    store.update(v.time(100_000), 5.0)
+    evs = store.update(v.gpi(100_000, 45.05, -74.9), 5.0)
+    assert [type(e) for e in evs] == [ParamChanged, LimitsChanged, StatusText]
+    pc, lc, txt = evs
+    assert (pc.name, pc.value, pc.previous) == ("AIRSPEED_MAX", 120.0, 220.0)
+    assert lc.limits == VehicleLimits(89.0, 120.0, 100.0) and lc.previous == VehicleLimits(89.0, 220.0, 100.0)
+    assert txt.severity == mavlink.MAV_SEVERITY_WARNING and "k=0.545" in txt.text
+    assert all(e.time_boot_s == 100.0 and e.position.lat_deg == 45.05 for e in evs)
+    assert store.limits(1) == VehicleLimits(89.0, 120.0, 100.0) and store.param(1, "SENSOR_RANGE") == 100.0
+
+
+def test_events_are_released_when_a_vehicle_does_not_follow_the_stamping_convention():
+    store = TelemetryStore(event_hold_s=0.5)
+    v = Vehicle(1)
+    store.update(v.hb(), 0.0)
+    store.update(v.time(42_000), 0.0)
+    store.update(v(mavlink.MAVLink_mission_item_reached_message(1)), 1.0)
+    (ev,) = store.update(v(mavlink.MAVLink_vfr_hud_message(100.0, 100.0, 0, 50, 0.0, 0.0)), 1.0)
+    assert isinstance(ev, MissionItemReached) and ev.time_boot_s == 42.0  # latest known time
+    store.update(v(mavlink.MAVLink_mission_item_reached_message(2)), 2.0)
+    assert store.poll(2.4) == []
+    (ev2,) = store.poll(2.5)
+    assert ev2.seq == 2 and ev2.time_boot_s == 42.0
+
+
+def test_ardupilot_home_offset_in_seqs():
+    store = TelemetryStore()
+    v = Vehicle(1, autopilot=mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)
+    store.update(v.hb(), 0.0)
+    assert store.is_ardupilot(1)
+    (prog,) = store.update(v(mavlink.MAVLink_mission_current_message(3, 10, mavlink.MISSION_STATE_ACTIVE)), 0.1)
+    assert prog == MissionProgress(1, 2, 9, mavlink.MISSION_STATE_ACTIVE, 0.1)
+    assert store.update(v(mavlink.MAVLink_mission_current_message(3, 10, mavlink.MISSION_STATE_ACTIVE)), 0.2) == []
+    store.update(v(mavlink.MAVLink_mission_item_reached_message(5)), 0.3)
+    store.update(v.time(7000), 0.3)
+    (ev,) = store.update(v.gpi(7000, 1.0, 2.0), 0.3)
+    assert (ev.seq, ev.raw_seq) == (4, 5)
+    s = store.state(1)
+    assert (s.mission_seq, s.mission_total, s.last_reached_seq) == (2, 9, 4)
