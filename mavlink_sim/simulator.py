@@ -337,7 +337,13 @@ class Simulator:
         t0 = self.t_s
         res = f.step(h)
         self._steps += 1
-        self.t_s = t0 + h
+        # keep full steps on the exact grid n * dt (no accumulated rounding), so that
+        # advance(a) + advance(b) steps exactly like advance(a + b)
+        k = round(t0 / self.dt_s)
+        if h == self.dt_s and abs(t0 - k * self.dt_s) <= 1e-9:
+            self.t_s = (k + 1) * self.dt_s
+        else:
+            self.t_s = t0 + h
         if res is not None:
             reached, frac = res
             order = sorted(np.flatnonzero(reached), key=lambda i: frac[i])
@@ -358,10 +364,10 @@ class Simulator:
         t_start = time.monotonic()
         while True:
             remaining = target_s - self.t_s
-            if remaining <= 1e-12:
+            if remaining <= 1e-9:
                 break
             h = self.dt_s
-            if remaining < h - 1e-12:
+            if remaining < h - 1e-9:
                 if not exact_end:
                     break
                 h = remaining

@@ -184,7 +184,7 @@ class SimVehicle:
             mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_GENERIC, base, int(self.nav), status, 3)
 
     def sys_status(self):
-        health = SENSOR_BITS
+        health = SENSOR_BITS | mavlink.MAV_SYS_STATUS_GEOFENCE  # no fence: never "breached"
         if self.k < 1.0:
             health &= ~ACTUATOR_HEALTH_BITS
         if self.sensor_mul < 1.0:
