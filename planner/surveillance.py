@@ -21,6 +21,9 @@ is the true minimum.  ``speed_rule="thesis"`` flies that velocity (and reports t
 incurs there, which is within 0.005 of the minimum); it reproduces the printed v, fuel and time
 exactly.  The default ``least`` reproduces the printed costs and team costs, with v within 2 m/s.
 
+With ``split="balanced"`` the strips are sized after the speeds are chosen (on the equal split's
+distances; for ``least`` the speed does not depend on them), so that all members finish together.
+
 The grid holds v_min, v_min + 1, ... up to v_max; when v_max is not on the 1 m/s grid (e.g. a
 loss-of-effectiveness k * v_max_nominal) it is appended as the last grid point.
 
@@ -55,6 +58,7 @@ __all__ = [
     "beta_scale",
     "sm_cost",
     "choose_speed",
+    "healthy_members",
     "survey_team",
     "choose_team",
     "surveillance_table",
@@ -89,6 +93,21 @@ class SurveyVehicle:
             raise ValueError(f"vehicle {self.id}: sensor range must be > 0 m, got {self.sensor_range_m}")
         if not (self.v_max_nominal_mps > 0 and self.sensor_range_nominal_m > 0):
             raise ValueError(f"vehicle {self.id}: nominal v_max and sensor range must be > 0")
+
+    @classmethod
+    def from_spec(cls, spec, *, k: float = 1.0, sensor_multiplier: float = 1.0) -> "SurveyVehicle":
+        """From a scenario :class:`planner.scenario.VehicleSpec` (nominal limits) and its fault state:
+        loss of effectiveness ``k`` (v_max = k * nominal) and sensor multiplier (SPEC 6.4)."""
+        if not (0 < k <= 1 and 0 < sensor_multiplier <= 1):
+            raise ValueError(f"vehicle {spec.id}: expected k and sensor multiplier in (0, 1], got {k}, {sensor_multiplier}")
+        return cls(
+            id=int(spec.id),
+            v_min_mps=float(spec.v_min_mps),
+            v_max_mps=float(k * spec.v_max_mps),
+            sensor_range_m=float(sensor_multiplier * spec.sensor_range_m),
+            v_max_nominal_mps=float(spec.v_max_mps),
+            sensor_range_nominal_m=float(spec.sensor_range_m),
+        )
 
     @property
     def faulty(self) -> bool:

@@ -293,3 +293,19 @@ def test_surveillance_table_shape():
     one = sv.surveillance_table(REGION, [_veh(1)], alphas=[0.5])
     assert len(one["teams"]) == 1 and one["choice"] == [{"alpha": 0.5, "members": [1]}]
     assert math.isclose(one["teams"][0]["vehicles"][0]["distance_km"], 60 * 100 + 10)
+
+
+def test_from_scenario_vehicle_spec_with_faults():
+    from planner.scenario import VehicleSpec
+
+    spec = VehicleSpec(id=1, base_km=(2.0, 5.0), altitude_m=1000.0, v_min_mps=89.0, v_max_mps=220.0, sensor_range_m=100.0, sysid=1)
+    healthy = sv.SurveyVehicle.from_spec(spec)
+    assert not healthy.faulty and healthy.v_max_mps == 220.0
+    lo = sv.SurveyVehicle.from_spec(spec, k=0.5)  # SPEC 3: k = 0.5 gives v_max 110 m/s
+    assert lo.faulty and lo.v_max_mps == 110.0 and lo.v_max_nominal_mps == 220.0
+    sensor = sv.SurveyVehicle.from_spec(spec, sensor_multiplier=0.8)
+    assert sensor.faulty and sensor.sensor_range_m == pytest.approx(80.0)
+    with pytest.raises(ValueError, match="v_min"):
+        sv.SurveyVehicle.from_spec(spec, k=0.3)  # 66 m/s < v_min
+    with pytest.raises(ValueError, match="multiplier"):
+        sv.SurveyVehicle.from_spec(spec, sensor_multiplier=0.0)
