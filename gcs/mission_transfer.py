@@ -141,10 +141,11 @@ class _Transfer:
             return False
         return True
 
-    def _retry(self, now: float, timeout: float) -> bool:
+    def _retry(self, now: float, timeout: float, limit: int | None = None) -> bool:
         """Count a timeout; False (and TIMEOUT result) when retries are exhausted."""
-        if self.retries_done >= self.retries:
-            self._finish(TransferResult.TIMEOUT, f"no answer in step {self.step.value} after {self.retries} retries")
+        limit = self.retries if limit is None else limit
+        if self.retries_done >= limit:
+            self._finish(TransferResult.TIMEOUT, f"no answer in step {self.step.value} after {limit} retries")
             return False
         self.retries_done += 1
         self.total_retries += 1
@@ -171,12 +172,21 @@ class _Transfer:
 
 
 class UploadTransfer(_Transfer):
-    """Upload ``items`` (seq 0..N-1, same mission type) to ``target_system``."""
+    """Upload ``items`` (seq 0..N-1, same mission type) to ``target_system``.
+
+    ``ack_retries`` (default ``retries``) bounds the re-sends of the last item while waiting for
+    the final MISSION_ACK; a caller that verifies by reading back can set it low, since a vehicle
+    that already completed the upload may silently drop the repeated item.
+    """
 
     kind = "upload"
 
-    def __init__(self, target_system: int, items: Sequence[MissionItem], target_component: int = 1, **kw):
+    def __init__(self, target_system: int, items: Sequence[MissionItem], target_component: int = 1, *,
+                 ack_retries: int | None = None, **kw):
         super().__init__(target_system, target_component, **kw)
+        self.ack_retries = self.retries if ack_retries is None else int(ack_retries)
+        if self.ack_retries < 0:
+            raise ValueError(f"ack_retries: expected >= 0, got {ack_retries}")
         items = tuple(items)
         if len(items) > MAX_ITEMS:
             raise ValueError(f"expected at most {MAX_ITEMS} items, got {len(items)}")
@@ -249,7 +259,7 @@ class UploadTransfer(_Transfer):
     def poll(self, now: float) -> list:
         if self.done or self.step is Step.IDLE or now < self.deadline:
             return []
-        if not self._retry(now, self.timeout_s):
+        if not self._retry(now, self.timeout_s, self.ack_retries if self.step is Step.WAIT_ACK else None):
             return []
         if self.step is Step.SEND_COUNT:
             return [self._count()]
