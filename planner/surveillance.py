@@ -271,9 +271,12 @@ def survey_team(
 ) -> TeamSurvey:
     """Plan the surveillance of ``region`` (shapely Polygon or (K, 2) km array) by all ``vehicles``.
 
-    Strips are assigned in the given vehicle order along the region's length.  With ``lanes`` the
-    boustrophedon waypoints are generated (``entry_km`` optionally maps a vehicle id to its current
-    position so its route starts at the nearest corner).
+    Strips are assigned in the given vehicle order along the region's length, unless ``entry_km``
+    maps every vehicle id to its current (or arrival) position (local km): then vehicles take the
+    strips in the order of their along-track coordinate (the sorted 1-D matching, least total
+    along-track transit, no crossing transit legs).  With ``lanes`` the boustrophedon waypoints are
+    generated, each route starting at the strip corner nearest its vehicle's entry point if given.
+    ``members`` and ``vehicles`` keep the input order.
     """
     vs = _check_vehicles(vehicles)
     a = _check_alpha(alpha)
@@ -282,6 +285,13 @@ def survey_team(
     if speed_rule not in SPEED_RULES:
         raise ValueError(f"speed_rule: expected one of {SPEED_RULES}, got {speed_rule!r}")
     poly = _lanes.as_region(region)
+    given = vs
+    if entry_km is not None and all(v.id in entry_km for v in vs):
+        pts = np.asarray([entry_km[v.id] for v in vs], dtype=float)
+        if pts.shape != (len(vs), 2) or not np.all(np.isfinite(pts)):
+            raise ValueError(f"entry_km: expected one finite (x, y) km position per vehicle, got shape {pts.shape}")
+        along = _lanes.lane_frame(poly).to_aligned(pts)[:, 0]
+        vs = tuple(vs[i] for i in np.argsort(along, kind="stable"))
     frame, strips = _lanes.divide_region(poly, len(vs), split="equal")
     dist = [_strip_distance(s, v) for s, v in zip(strips, vs)]
     choices = [choose_speed(v, d, a, speed_rule=speed_rule) for v, d in zip(vs, dist)]
@@ -319,8 +329,10 @@ def survey_team(
                 sensor_range_m=float(v.sensor_range_m),
             )
         )
+    by_id = {x.id: x for x in out}
+    out = [by_id[v.id] for v in given]
     return TeamSurvey(
-        members=tuple(v.id for v in vs),
+        members=tuple(v.id for v in given),
         split=split,
         alpha=a,
         team_cost=float(sum(x.cost for x in out)),

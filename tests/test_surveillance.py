@@ -309,3 +309,26 @@ def test_from_scenario_vehicle_spec_with_faults():
         sv.SurveyVehicle.from_spec(spec, k=0.3)  # 66 m/s < v_min
     with pytest.raises(ValueError, match="multiplier"):
         sv.SurveyVehicle.from_spec(spec, sensor_multiplier=0.0)
+
+
+def test_entry_points_order_the_strips_along_the_length():
+    # Vehicle 1 arrives from the east end, vehicle 3 from the west: they swap strips.
+    team = [_veh(1, 176, 80), _veh(2), _veh(3)]
+    entries = {1: (70.0, 5.0), 2: (30.0, -4.0), 3: (-8.0, 12.0)}
+    for split in ("equal", "balanced"):
+        t = sv.survey_team(REGION, team, alpha=0.5, split=split, entry_km=entries)
+        assert t.members == (1, 2, 3) and [v.id for v in t.vehicles] == [1, 2, 3]
+        lo = {v.id: v.waypoints_km[:, 0].min() for v in t.vehicles}
+        assert lo[3] == pytest.approx(0.0) and lo[3] < lo[2] < lo[1]
+        # Each route starts at the strip corner nearest to its vehicle.
+        w3 = t.vehicles[2].waypoints_km[0]
+        assert w3 == pytest.approx((0.0, 10.0 - 0.05))
+    # Brute force over all 6 assignments of the equal strips: the chosen one has the least
+    # total along-track distance from the entries to the strip centres.
+    t = sv.survey_team(REGION, team, alpha=0.5, entry_km=entries)
+    centre = {v.id: (v.waypoints_km[:, 0].min() + v.waypoints_km[:, 0].max()) / 2 for v in t.vehicles}
+    chosen = sum(abs(entries[i][0] - centre[i]) for i in centre)
+    import itertools
+
+    best = min(sum(abs(entries[i][0] - c) for i, c in zip(p, (10.0, 30.0, 50.0))) for p in itertools.permutations((1, 2, 3)))
+    assert chosen == pytest.approx(best)
