@@ -260,7 +260,7 @@ def balanced_cuts(aligned, speed_kmph: Sequence[float], sensor_range_km: Sequenc
         lengths = (T * v - W) * sr / W
         if np.any(lengths <= 0):
             raise ValueError("balanced split: a vehicle is too slow to get a strip of positive length")
-        return x0 + np.concatenate([[0.0], np.cumsum(lengths)[:-1] * 1.0, [L]])
+        return x0 + np.concatenate([[0.0], np.cumsum(lengths)[:-1], [L]])
 
     def sweep(T: float) -> tuple[list[float], float]:
         cuts = [x0]
