@@ -1,13 +1,24 @@
 """Resource allocation: which sub-team engages (thesis Section 3.4.2, eq. 3.20; SPEC 4.6).
 
-Rule: the largest team whose members have a common arrival window (3.17) engages; among
-teams of that size the one with the lowest minimum mission cost
+Rule: the largest team whose members have a common arrival window (3.17) engages (thesis:
+"preference to the team over the single vehicle").  Among teams of that size:
+
+* if one candidate is both the cheapest and the earliest at its 3.19 optimum (least team
+  cost), it engages at that optimum - Table 3.7: "it was straightforward to choose Team 2
+  over Team 1 because Team 2 has an earlier intercept time as well as a lower cost";
+* otherwise (a trade-off, Table 3.9) the lowest minimum mission cost
 
     J_mission(theta) = (1 - lambda) J_team(theta) + lambda tau theta        (3.20)
 
-and the flown team ETA is that team's argmin of (3.20) (thesis: "the team ETA value is
-selected to correlate with the minimum value of the mission cost", Fig. 3.18).  For each
-candidate both optima are recorded: the 3.19 optimum (least team cost) and the 3.20 one.
+  decides and the flown team ETA is the chosen team's argmin of (3.20) ("the team ETA value
+  is selected to correlate with the minimum value of the mission cost", Fig. 3.18).
+
+Why the dominance step: with the thesis's own Table 3.6 data, (3.20) with tau over each
+team's own window prefers pair (1, 2) (0.7268) to pair (2, 3) (0.7659 at 130 s: the wide
+window [101, 206] s gives pair (2, 3) a large tau), contradicting Table 3.7; with one shared
+tau it reproduces Table 3.7 but not Table 3.9.  Dominance first, then (3.20) with own tau,
+reproduces both.  ``rule="mission"`` applies (3.20) alone.  For each candidate both optima
+are recorded: the 3.19 one (least team cost) and the 3.20 one.
 
 tau = mean J_team / mean T_s.  ``tau="own"`` (default): the continuous means over each
 team's own window, tau_T = int_W J_team / int_W theta; this reading reproduces the
@@ -55,6 +66,17 @@ class Allocation:
     candidates: tuple[TeamEvaluation, ...]  # sorted by mission cost
     method: str  # "enumerate" | "sweep"
     tau_mode: str
+    decided_by: str  # "dominance" (3.19 optimum flown) | "mission-cost" (3.20 optimum flown)
+
+    @property
+    def eta_s(self) -> float:
+        """The flown team ETA: the optimum of the criterion that decided."""
+        return self.chosen.eta_team_s if self.decided_by == "dominance" else self.chosen.eta_mission_s
+
+    @property
+    def team_cost(self) -> float:
+        """Team cost (3.18) at the flown ETA."""
+        return self.chosen.team_cost if self.decided_by == "dominance" else self.chosen.team_cost_at_mission_eta
 
 
 def candidate_teams(funcs: dict[int, CoordinationFunction], *, method: str = "auto") -> tuple[list[tuple[int, ...]], str]:
@@ -112,10 +134,15 @@ def evaluate_team(funcs: dict[int, CoordinationFunction], members, *, lam: float
                           team_cost_at_mission_eta=o20.team_cost, tau=float(tau))
 
 
-def allocate(funcs: dict[int, CoordinationFunction], *, lam: float, tau: str = "own", method: str = "auto") -> Allocation:
-    """Choose the engaging team: largest size with a window, then least mission cost (3.20)."""
+def allocate(funcs: dict[int, CoordinationFunction], *, lam: float, tau: str = "own", method: str = "auto",
+             rule: str = "thesis") -> Allocation:
+    """Choose the engaging team: largest size with a window, then (rule ``"thesis"``) the
+    candidate that is both cheapest and earliest at its 3.19 optimum if there is one, else
+    the least mission cost (3.20); rule ``"mission"``: always the least mission cost."""
     if tau not in ("own", "shared"):
         raise ValueError(f"tau must be 'own' or 'shared', got {tau!r}")
+    if rule not in ("thesis", "mission"):
+        raise ValueError(f"rule must be 'thesis' or 'mission', got {rule!r}")
     teams, used = candidate_teams(funcs, method=method)
     shared = None
     if tau == "shared":
@@ -123,4 +150,11 @@ def allocate(funcs: dict[int, CoordinationFunction], *, lam: float, tau: str = "
         shared = mission_tau(fss, [team_window(fs) for fs in fss])
     evals = [evaluate_team(funcs, t, lam=lam, tau=shared) for t in teams]
     evals.sort(key=lambda e: (e.mission_cost, e.eta_mission_s, e.members))
-    return Allocation(chosen=evals[0], candidates=tuple(evals), method=used, tau_mode=tau)
+    if rule == "thesis":
+        dominant = [e for e in evals
+                    if all(e.team_cost <= o.team_cost and e.eta_team_s <= o.eta_team_s for o in evals)]
+        if dominant:
+            return Allocation(chosen=dominant[0], candidates=tuple(evals), method=used, tau_mode=tau,
+                              decided_by="dominance")
+    return Allocation(chosen=evals[0], candidates=tuple(evals), method=used, tau_mode=tau,
+                      decided_by="mission-cost")

@@ -6,7 +6,8 @@ best paths over its current velocity range by the chosen method (:mod:`planner.p
 its coordination function (3.16) and arrival set (:mod:`planner.coordination`).  If the
 whole team has a common window (3.17) the team ETA minimises the team cost (3.19);
 otherwise resource allocation (:mod:`planner.allocation`) picks the largest team with a
-window and the lowest mission cost (3.20), and the flown ETA is that team's 3.20 argmin.
+window - the one both cheapest and earliest if there is one (flown at its 3.19 optimum),
+else the lowest mission cost (3.20, flown at its argmin).
 Each engaging vehicle gets the piece active at the ETA: its path and v_i = L_i / ETA (3.15).
 
 ``eta_s`` is the coordination variable: time to go from ``t_s``; ``arrival_t_s`` is the
@@ -103,12 +104,14 @@ class RendezvousPlan:
 class RendezvousPlanner:
     """Plans coordinated strikes on one scenario's radar field (graph built once)."""
 
-    def __init__(self, scenario: Scenario, *, method: str = "exact", allocation: str = "auto"):
+    def __init__(self, scenario: Scenario, *, method: str = "exact", allocation: str = "auto",
+                 allocation_rule: str = "thesis"):
         if method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
         self.scenario = scenario
         self.method = method
         self.allocation = allocation
+        self.allocation_rule = allocation_rule
         self.kappa = float(scenario.weights.kappa)
         self.rho = float(scenario.weights.rho)
         self.lam = float(scenario.weights.lambda_)
@@ -213,9 +216,10 @@ class RendezvousPlanner:
             team, eta, team_cost, mission_cost = ev.members, ev.eta_team_s, ev.team_cost, None
             evals = (ev,)
         else:
-            alloc = allocate(funcs, lam=self.lam, tau=self.scenario.planner.tau, method=self.allocation)
+            alloc = allocate(funcs, lam=self.lam, tau=self.scenario.planner.tau, method=self.allocation,
+                             rule=self.allocation_rule)
             ev = alloc.chosen
-            team, eta, team_cost, mission_cost = ev.members, ev.eta_mission_s, ev.team_cost_at_mission_eta, ev.mission_cost
+            team, eta, team_cost, mission_cost = ev.members, alloc.eta_s, alloc.team_cost, ev.mission_cost
             evals = alloc.candidates
             window = ev.windows_s
         if candidates_k > 0:

@@ -19,7 +19,8 @@ evaluations, never a rebuild.
 
 Deviation: when Qhull cannot build a diagram (fewer than 3 radars, all collinear) four
 far "phantom" sites around the area are added for the diagram only (not for exposure);
-the clipped diagram is then the bisector structure of the real radars.
+the clipped diagram is then the bisector structure of the real radars.  With no ridge
+inside the area (a single radar) the graph is the target alone and starts fly straight in.
 """
 
 from __future__ import annotations
@@ -200,19 +201,19 @@ def build_threat_graph(radars_km, area_km, target_km, *, radar_power=None, conne
                     ends.append(new_node(pt))
             if ends[0] != ends[1]:
                 edges.append((ends[0], ends[1]))
-    if not coords:
-        raise ValueError("the Voronoi diagram of the radars has no edge inside the operating area")
-    vertices = np.asarray(coords, dtype=float)
+    # no ridge inside the area (e.g. a single radar): the graph is the target alone and
+    # every start is joined straight to it
+    vertices = np.asarray(coords, dtype=float).reshape(-1, 2)
     e = np.asarray(edges, dtype=np.intp).reshape(-1, 2)
 
     # join the target to its connect_k nearest nodes
     target_node = len(vertices)
     dist = np.hypot(*(vertices - target).T)
-    k = min(connect_k, len(vertices))
-    near = np.argsort(dist, kind="stable")[:k]
+    near = np.argsort(dist, kind="stable")[:connect_k]
     near = near[dist[near] > 0.0]
     vertices = np.vstack([vertices, target[None, :]])
-    e = np.vstack([e, np.column_stack([near, np.full(len(near), target_node)])]) if len(near) else e
+    if len(near):
+        e = np.vstack([e, np.column_stack([near, np.full(len(near), target_node)])])
 
     # drop zero-length and duplicate edges
     lo, hi = np.minimum(e[:, 0], e[:, 1]), np.maximum(e[:, 0], e[:, 1])

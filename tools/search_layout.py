@@ -1,0 +1,374 @@
+"""Search for the built-in `thesis` / `thesis-multi` layouts (SPEC 3; brief A).
+
+Seeded random layouts (33 well-spaced radars of equal power in a 60 x 50 km area, three
+separate bases, one target) are flown with :func:`planner.rollout.rollout` and scored by
+the margins of the thesis's decision sequence (Section 3.4.2):
+
+  1. healthy plan of all three, some vehicle with >= 2 bands of different paths,
+     UAV1 faster than 120 m/s (so k = 0.545 binds);
+  2. after the t = 100 s fault the whole team re-plans and still has a common window,
+     UAV1's speed in (110, 119.9] m/s (so k = 0.5 binds);
+  3. at t = 300 s no window for all three; pair (2, 3) engages, UAV1 is dropped;
+  4. thesis-multi (UAV2 also at 110 m/s at t = 300 s): exactly the pairs (1, 2) and (2, 3)
+     are candidates, one has the lower team cost and the other the earlier ETA, and the
+     mission cost (3.20) picks one.
+
+Margins are in seconds (windows, gaps) and relative cost differences; the best layouts by
+nominal margin are then checked under random perturbations (start positions +-1 km,
+re-plan positions +-1 km, fault times +-5 s, re-plan delay 0-3 s) with methods exact and
+thesis, and the most robust one is printed as TOML.
+
+    python tools/search_layout.py --seeds 0:400 --out /tmp/layout.toml
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+
+import numpy as np
+
+from planner.rendezvous import RendezvousPlanner
+from planner.rollout import rollout
+from planner.scenario import parse_scenario
+
+AREA = [[0, 0], [60, 0], [60, 50], [0, 50]]
+SURVEILLANCE = [[0, 60], [60, 60], [60, 70], [0, 70]]
+FAULTS = [(100.0, 1, 0.545), (300.0, 1, 0.5)]
+FAULTS_MULTI = FAULTS + [(300.0, 2, 0.5)]
+
+
+def layout_dict(name, radars, bases, target, faults) -> dict:
+    return {
+        "name": name,
+        "origin": {"lat": 45.0, "lon": -75.0, "alt_m": 0.0},
+        "area": {"polygon": AREA},
+        "weights": {"kappa": 0.5, "rho": 0.5, "lambda": 0.5},
+        "target": {"position": [float(target[0]), float(target[1])]},
+        "radar": [{"position": [round(float(x), 3), round(float(y), 3)]} for x, y in radars],
+        "vehicle": [
+            {"id": i + 1, "base": [float(b[0]), float(b[1])], "altitude_m": 1000.0 + 100.0 * i, "v_min": 89.0,
+             "v_max": 220.0, "sensor_range_m": 100.0}
+            for i, b in enumerate(bases)
+        ],
+        "surveillance": {"polygon": SURVEILLANCE, "alpha": 0.5},
+        "fault": [{"t_s": t, "vehicle": v, "kind": "actuator", "value": k} for t, v, k in faults],
+    }
+
+
+def to_toml(d: dict, comment: str = "") -> str:
+    def val(x):
+        if isinstance(x, str):
+            return f'"{x}"'
+        if isinstance(x, list):
+            return "[" + ", ".join(val(y) for y in x) + "]"
+        if isinstance(x, float):
+            return repr(round(x, 3))
+        return repr(x)
+
+    out = [f'name = "{d["name"]}"']
+    out += [f"# {line}" for line in comment.splitlines()]
+    for table in ("origin", "area", "weights", "target"):
+        out.append(f"[{table}]")
+        out += [f"{k} = {val(v)}" for k, v in d[table].items()]
+    for arr in ("radar", "vehicle"):
+        for row in d[arr]:
+            out.append(f"[[{arr}]]")
+            out += [f"{k} = {val(v)}" for k, v in row.items()]
+    out.append("[surveillance]")
+    out += [f"{k} = {val(v)}" for k, v in d["surveillance"].items()]
+    for row in d["fault"]:
+        out.append("[[fault]]")
+        out += [f"{k} = {val(v)}" for k, v in row.items()]
+    return "\n".join(out) + "\n"
+
+
+def random_layout(seed: int):
+    rng = np.random.default_rng(seed)
+    target = np.array([rng.uniform(50, 57), rng.uniform(12, 38)])
+    while True:
+        bases = np.array([
+            [rng.uniform(2, 10), rng.uniform(3, 47)],
+            [rng.uniform(2, 16), rng.uniform(3, 47)],
+            [rng.uniform(8, 28), rng.uniform(3, 47)],
+        ])
+        d = np.hypot(*(bases[:, None] - bases[None]).T)
+        if d[np.triu_indices(3, 1)].min() >= 12:
+            break
+    spacing = rng.uniform(3.6, 4.6)
+    radars: list[np.ndarray] = []
+    tries = 0
+    while len(radars) < 33 and tries < 20000:
+        tries += 1
+        p = np.array([rng.uniform(1, 59), rng.uniform(1, 49)])
+        if np.hypot(*(bases - p).T).min() < 4.5 or np.hypot(*(target - p)) < 4.0:
+            continue
+        if radars and np.hypot(*(np.asarray(radars) - p).T).min() < spacing:
+            continue
+        radars.append(p)
+    if len(radars) < 33:
+        return None
+    return np.round(np.asarray(radars), 3), bases.round(2), target.round(2)
+
+
+class Fail(Exception):
+    pass
+
+
+N_CONDITIONS = {False: 7, True: 10}
+
+
+def margins(plans, multi: bool) -> list[tuple[str, float]]:
+    """Ordered (name, margin) of the decision sequence; margin >= 1 means 'robustly met',
+    > 0 met, <= 0 failed.  Evaluation stops at the first failed condition."""
+    from planner.coordination import team_window
+
+    out: list[tuple[str, float]] = []
+
+    def add(name, value):
+        out.append((name, float(value)))
+        if value <= 0:
+            raise Fail(name)
+
+    try:
+        if len(plans) < 2:
+            add("plans", -1.0)
+        p0, p1 = plans[0], plans[1]
+        add("healthy team", 1.0 if p0.team == (1, 2, 3) else -1.0)
+        v = {a.id: a.v_mps for a in p0.assignments}
+        add("v1 healthy > 120", (v[1] - 120.0) / 4.0)
+        nb = max(len({tuple(np.round(b.waypoints_km, 6).ravel()) for b in bs}) for bs in p0.bands.values())
+        add("2 bands", 1.0 if nb >= 2 else -1.0)
+        f = p1.coordination
+        if p1.team != (1, 2, 3):
+            worst = max(_gap(f[i].arrival_set, f[j].arrival_set) for i, j in ((1, 2), (1, 3), (2, 3)))
+            add("t=100 window", -max(worst, 0.0) / 25.0 - 0.01)
+        w = [b - a for a, b in p1.team_windows_s if a <= p1.eta_s <= b][0]
+        add("t=100 window", w / 25.0)
+        v = {a.id: a.v_mps for a in p1.assignments}
+        add("v1 t=100 > 110", (v[1] - 110.0) / 4.0)
+        if len(plans) < 3:
+            add("plans", -1.0)
+        p2 = plans[2]
+        f = p2.coordination
+        add("gap 1-3", _gap(f[1].arrival_set, f[3].arrival_set) / 25.0)
+        cands = {c.members: c for c in p2.candidates}
+        if not multi:
+            if (2, 3) not in cands:
+                add("pair 2-3 chosen", -1.0)
+            c23 = cands[(2, 3)]
+            others = [c for k, c in cands.items() if k != (2, 3)]
+            dom = min([(c.team_cost - c23.team_cost) / c23.team_cost / 0.005 for c in others] + [2.0])
+            dom = min(dom, min([(c.eta_team_s - c23.eta_team_s) / 25.0 for c in others] + [2.0]))
+            mis = min([c.mission_cost - c23.mission_cost for c in others] + [0.01 * c23.mission_cost]) \
+                / c23.mission_cost / 0.005
+            add("pair 2-3 chosen", max(dom, mis))
+        else:
+            add("overlap 1-2", -_gap(f[1].arrival_set, f[2].arrival_set) / 15.0)
+            add("overlap 2-3", -_gap(f[2].arrival_set, f[3].arrival_set) / 15.0)
+            a, b = cands[(1, 2)], cands[(2, 3)]
+            dc = (b.team_cost - a.team_cost) / min(a.team_cost, b.team_cost) / 0.005
+            de = (a.eta_team_s - b.eta_team_s) / 25.0
+            # trade-off: signs of dc and de agree (the cheaper pair is the later one)
+            sgn = 1.0 if de >= 0 else -1.0
+            add("trade-off", min(dc * sgn, abs(de)))
+            add("3.20 choice", abs(a.mission_cost - b.mission_cost) / min(a.mission_cost, b.mission_cost) / 0.005)
+    except Fail:
+        pass
+    return out
+
+
+def score_of(ms: list[tuple[str, float]], multi: bool) -> float:
+    """Passed conditions count up to 1 each; the first failed one in (-1, 0) (smooth, so a
+    local search can climb it); each condition not reached counts -1."""
+    s = 0.0
+    for _, m in ms:
+        s += min(m, 1.0) if m > 0 else m / (1.0 + abs(m)) - 0.0
+    return s - (N_CONDITIONS[multi] - len(ms))
+
+
+def decisions(plans, multi: bool):
+    ms = margins(plans, multi)
+    if len(ms) < N_CONDITIONS[multi] or ms[-1][1] <= 0:
+        raise Fail(ms[-1][0] if ms else "?")
+    return dict(ms)
+
+
+def _gap(x, y) -> float:
+    """Signed distance between two unions of intervals (negative = overlap)."""
+    best = math.inf
+    for a, b in x:
+        for c, d in y:
+            best = min(best, max(c - b, a - d))
+    return best
+
+
+def signature(plans):
+    return tuple((p.team, p.dropped) for p in plans)
+
+
+def nominal(seed: int):
+    lay = random_layout(seed)
+    if lay is None:
+        return None
+    radars, bases, target = lay
+    out = {}
+    for multi in (False, True):
+        d = layout_dict("thesis-multi" if multi else "thesis", radars, bases, target, FAULTS_MULTI if multi else FAULTS)
+        s = parse_scenario(d, source=f"seed{seed}")
+        try:
+            m = decisions(rollout(s, method="exact"), multi)
+        except Fail as exc:
+            return None, str(exc)
+        out.update({("M" if multi else "S") + k: v for k, v in m.items()})
+    return lay, out
+
+
+def robust(lay, trials: int, seed: int = 1):
+    """Fraction of perturbed rollouts (both scenarios, exact and thesis) with the decisions."""
+    radars, bases, target = lay
+    ok = total = 0
+    worst: dict[str, float] = {}
+    for multi in (False, True):
+        d = layout_dict("x", radars, bases, target, FAULTS_MULTI if multi else FAULTS)
+        s = parse_scenario(d)
+        for method in ("exact", "thesis"):
+            planner = RendezvousPlanner(s, method=method)
+            rng = np.random.default_rng(seed)
+            for t in range(trials):
+                total += 1
+                plans = rollout(s, planner=planner, rng=rng, start_jitter_km=1.0, replan_jitter_km=1.0,
+                                fault_jitter_s=5.0, replan_delay_s=float(rng.uniform(0, 3)))
+                try:
+                    m = decisions(plans, multi)
+                except Fail:
+                    continue
+                ok += 1
+                for k, v in m.items():
+                    worst[k] = min(worst.get(k, math.inf), v)
+    return ok / total, worst
+
+
+def valid(lay, spacing: float = 3.5) -> bool:
+    radars, bases, target = lay
+    if not ((radars[:, 0] >= 1) & (radars[:, 0] <= 59) & (radars[:, 1] >= 1) & (radars[:, 1] <= 49)).all():
+        return False
+    if not ((bases >= 1.5).all() and (bases[:, 0] <= 58.5).all() and (bases[:, 1] <= 48.5).all()):
+        return False
+    if not (45 <= target[0] <= 58 and 3 <= target[1] <= 47):
+        return False
+    d = np.hypot(*(radars[:, None] - radars[None]).T)
+    np.fill_diagonal(d, np.inf)
+    if d.min() < spacing:
+        return False
+    if np.hypot(*(radars[:, None] - bases[None]).T).min() < 4.5 or np.hypot(*(radars - target).T).min() < 4.0:
+        return False
+    db = np.hypot(*(bases[:, None] - bases[None]).T)
+    return db[np.triu_indices(3, 1)].min() >= 12
+
+
+def evaluate(lay, methods=("exact",)) -> tuple[float, dict]:
+    radars, bases, target = lay
+    total = 0.0
+    detail = {}
+    for multi in (False, True):
+        d = layout_dict("x", radars, bases, target, FAULTS_MULTI if multi else FAULTS)
+        s = parse_scenario(d)
+        for method in methods:
+            try:
+                ms = margins(rollout(s, method=method), multi)
+            except ValueError as exc:  # degenerate geometry
+                return -100.0, {"error": str(exc)}
+            total += score_of(ms, multi)
+            detail[("M" if multi else "S") + method[0]] = [(k, round(v, 2)) for k, v in ms]
+    return total, detail
+
+
+def mutate(lay, rng):
+    radars, bases, target = (a.copy() for a in lay)
+    r = rng.random()
+    if r < 0.6:
+        idx = rng.choice(len(radars), size=rng.integers(1, 4), replace=False)
+        radars[idx] += rng.normal(0, 1.5, size=(len(idx), 2))
+    elif r < 0.75:
+        i = rng.integers(len(radars))
+        radars[i] = [rng.uniform(1, 59), rng.uniform(1, 49)]
+    elif r < 0.92:
+        i = rng.integers(3)
+        bases[i] += rng.normal(0, 1.5, size=2)
+    else:
+        target += rng.normal(0, 1.0, size=2)
+    return radars.round(3), bases.round(2), target.round(2)
+
+
+def climb(lay, iters: int, seed: int, methods=("exact",), log=print):
+    rng = np.random.default_rng(seed)
+    best, detail = evaluate(lay, methods)
+    for it in range(iters):
+        cand = mutate(lay, rng)
+        if not valid(cand):
+            continue
+        sc, det = evaluate(cand, methods)
+        if sc >= best:
+            if sc > best:
+                log(f"  iter {it}: score {sc:.3f}")
+            lay, best, detail = cand, sc, det
+    return lay, best, detail
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0:200")
+    ap.add_argument("--trials", type=int, default=12)
+    ap.add_argument("--keep", type=int, default=8)
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args(argv)
+    lo, hi = (int(x) for x in args.seeds.split(":"))
+    t0 = time.perf_counter()
+    found = []
+    reasons: dict[str, int] = {}
+    for seed in range(lo, hi):
+        r = nominal(seed)
+        if r is None:
+            continue
+        lay, m = r
+        if lay is None:
+            key = m.split(" ")[0] if not m.startswith("multi") else "multi"
+            reasons[m[:24]] = reasons.get(m[:24], 0) + 1
+            continue
+        score = min(m.values())
+        found.append((score, seed, lay, m))
+        print(f"seed {seed}: nominal score {score:.2f} {({k: round(v, 2) for k, v in m.items()})}", flush=True)
+    print(f"{len(found)} of {hi - lo} layouts pass nominally ({time.perf_counter() - t0:.0f} s); failures: "
+          f"{dict(sorted(reasons.items(), key=lambda kv: -kv[1])[:8])}", flush=True)
+    found.sort(key=lambda f: -f[0])
+    best = None
+    for score, seed, lay, m in found[: args.keep]:
+        frac, worst = robust(lay, args.trials)
+        wscore = min(worst.values()) if worst else -1
+        print(f"seed {seed}: robust {frac:.3f}, worst margins {({k: round(v, 2) for k, v in worst.items()})}",
+              flush=True)
+        key = (frac, wscore)
+        if best is None or key > best[0]:
+            best = (key, seed, lay)
+    if best is None:
+        return 1
+    (frac, wscore), seed, lay = best
+    print(f"best: seed {seed}, robust {frac:.3f}, worst score {wscore:.2f}")
+    if args.out:
+        radars, bases, target = lay
+        for multi in (False, True):
+            name = "thesis-multi" if multi else "thesis"
+            d = layout_dict(name, radars, bases, target, FAULTS_MULTI if multi else FAULTS)
+            txt = to_toml(d, f"layout from tools/search_layout.py seed {seed} (robust fraction {frac:.3f})")
+            path = args.out.replace(".toml", f"-{name}.toml")
+            with open(path, "w") as fh:
+                fh.write(txt)
+            print("wrote", path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
