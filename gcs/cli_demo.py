@@ -1,0 +1,71 @@
+"""`uavcoord demo`: the main job (SPEC 9). The scenario's simulated vehicles (mavlink_sim, in
+this process, real UDP sockets on loopback), the GCS flight executive and the viewer fly the
+whole scenario: healthy plan, faults, re-plans, allocation, strike, surveillance."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import secrets
+import socket
+import sys
+
+from gcs.cli_run import add_common_arguments, fly, load
+from gcs.errors import UsageError
+
+__all__ = ["add_arguments", "run", "run_demo"]
+
+
+def add_arguments(p) -> None:
+    add_common_arguments(p)
+    p.add_argument("--speedup", type=float, default=20.0,
+                   help="simulated seconds per wall second during the strike (default 20)")
+    p.add_argument("--survey-speedup", type=float, default=1000.0,
+                   help="speed-up of the (hours long) surveillance phase (default 1000)")
+    p.add_argument("--gcs-port", type=int, default=0, help="GCS UDP port on 127.0.0.1 (default: a free one)")
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+async def run_demo(scenario, args, *, on_ready=None):
+    """Start the simulator, fly the scenario, stop the simulator; returns the mission record."""
+    from gcs.fleet import sim_configs, sim_faults
+    from mavlink_sim.simulator import Simulator
+
+    port = args.gcs_port or _free_udp_port()
+    key = None
+    if args.signing:
+        key = secrets.token_bytes(32)  # in-process: a fresh key shared by both ends, never printed
+    sim = Simulator(sim_configs(scenario), gcs_address=("127.0.0.1", port), speedup=args.speedup,
+                    faults=sim_faults(scenario), signing_key=key)
+    sim.start()
+    try:
+        def ready(client):
+            if on_ready is not None:
+                on_ready(client, sim)
+        return await fly(scenario, args, listen=f"udpin:127.0.0.1:{port}", strike_speedup=None,
+                         survey_speedup=args.survey_speedup, signing_key=key, on_ready=ready)
+    finally:
+        sim.stop()
+
+
+def run(args) -> int:
+    scenario = load(args)
+    if not (args.speedup > 0):
+        raise UsageError(f"--speedup: expected a positive number, got {args.speedup}")
+    if not (args.survey_speedup > 0):
+        raise UsageError(f"--survey-speedup: expected a positive number, got {args.survey_speedup}")
+    if not (0 <= args.gcs_port <= 65535):
+        raise UsageError(f"--gcs-port: expected 0..65535, got {args.gcs_port}")
+    from gcs.executive import ExecutiveError
+
+    try:
+        asyncio.run(run_demo(scenario, args))
+    except ExecutiveError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0

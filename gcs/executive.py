@@ -1,0 +1,683 @@
+"""The flight executive: the whole thesis mission over MAVLink (SPEC 7, thesis Sections 3.3-3.4, Ch. 4).
+
+Data flows one way: scenario -> :class:`planner.rendezvous.RendezvousPlanner` (plans as plain
+data) -> MAVLink mission items (:mod:`gcs.mission_items`) -> vehicles (:class:`gcs.vehicle_client.GcsClient`)
+-> telemetry and fault status -> re-plan from the vehicles' current state (SPEC 4.5).
+
+Phases of one vehicle (:class:`Phase`): WAITING (discovered, circling its base), STRIKE (flying
+its strike mission), ARRIVED (reached the target), TRANSIT (dropped from the strike team: flying
+to the border region and holding there), SURVEY (flying its surveillance lanes, Chapter 4),
+STANDBY (not chosen for the surveillance team: holding at the region), DONE (lanes flown), LOST.
+
+Mission time t: seconds since the strike mission started (MAV_CMD_MISSION_START), on each
+vehicle's own simulated clock; the GCS estimates a vehicle's clock between messages from the
+``time_boot_ms`` stamps it receives (:class:`VehicleClock`), and takes event instants (item
+reached, fault) from the stamps the vehicle sends with them (SPEC 6.2).
+
+Fault response: a change of a vehicle's AIRSPEED_MAX / AIRSPEED_MIN (loss of effectiveness,
+thesis 3.4.2) or of its sensor range parameter (Section 4.5) re-plans: positions of all strike
+vehicles at the fault instant (others extrapolated along their heading), elapsed mission time,
+the planner's coordination manager and resource allocation (3.15-3.20); new missions go to every
+vehicle whose plan changed; dropped vehicles fly to the border region.  Link loss (no HEARTBEAT
+for ``link_lost_s``) re-plans without the vehicle; a vehicle that comes back is offered work.
+
+Simultaneous arrival: while en route the executive re-issues DO_CHANGE_SPEED so that each
+vehicle's remaining path length over the time left to the team's arrival time is flown
+(:func:`speed_command`): turns and acceleration limits then do not spoil the rendezvous.
+
+After the strike (every team member arrived or lost), the surveillance team is chosen
+(:func:`planner.surveillance.choose_team`, whole team vs healthy-only, eq. 4.1) and flies its
+boustrophedon lanes, then loiters.  The run ends when every surveillance member flew its lanes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import enum
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+import shapely
+
+from gcs import mission_items as mi
+from gcs.report import MissionRecord
+from gcs.telemetry import LimitsChanged, LinkLost, LinkRegained, MissionItemReached
+from gcs.vehicle_client import GcsClient
+from planner.rendezvous import RendezvousPlan, RendezvousPlanner, VehicleState
+from planner.scenario import Scenario
+from planner.surveillance import SurveyVehicle, choose_team
+
+__all__ = ["Phase", "ExecutiveConfig", "FlightExecutive", "speed_command", "remaining_path_km",
+           "VehicleClock", "ExecutiveError"]
+
+log = logging.getLogger(__name__)
+
+
+class ExecutiveError(Exception):
+    """The mission cannot go on (no vehicles, a vehicle refused every upload, ...)."""
+
+
+class Phase(enum.Enum):
+    WAITING = "waiting"
+    STRIKE = "strike"
+    ARRIVED = "arrived"
+    TRANSIT = "transit"
+    SURVEY = "survey"
+    STANDBY = "standby"
+    DONE = "done"
+    LOST = "lost"
+
+
+@dataclass
+class ExecutiveConfig:
+    method: str = "exact"
+    split: str = "equal"  # surveillance region division (SPEC 5)
+    discover_timeout_s: float = 20.0  # wall
+    control_period_s: float = 0.1  # wall, speed-correction loop
+    speed_deadband_mps: float = 0.25
+    survey_speedup: float | None = None  # SIM_SPEEDUP set for the surveillance phase (simulators only)
+    strike_speedup: float | None = None  # SIM_SPEEDUP set at the start (simulators only)
+    mission_timeout_s: float = 1800.0  # wall, whole run
+    survey: bool = True  # fly the surveillance phase after the strike
+    region_loiter_radius_m: float = 600.0
+    track_period_s: float = 1.0  # simulated seconds between recorded track points
+
+
+# --------------------------------------------------------------------------- pure helpers
+
+
+def remaining_path_km(position_km, waypoints_km: np.ndarray, next_index: int) -> float:
+    """Length of the path still to fly: position -> waypoints[next_index] -> ... -> last (km)."""
+    wps = np.asarray(waypoints_km, dtype=float)
+    j = min(max(int(next_index), 0), len(wps) - 1)
+    p = np.asarray(position_km, dtype=float)
+    d = float(np.hypot(*(wps[j] - p)))
+    if j + 1 < len(wps):
+        d += float(np.sum(np.hypot(*np.diff(wps[j:], axis=0).T)))
+    return d
+
+
+def speed_command(remaining_km: float, time_left_s: float, v_min_mps: float, v_max_mps: float) -> float:
+    """Airspeed (m/s) that covers ``remaining_km`` in ``time_left_s``, clamped to [v_min, v_max]."""
+    if time_left_s <= 0:
+        return float(v_max_mps)
+    v = 1000.0 * remaining_km / time_left_s
+    return float(min(max(v, v_min_mps), v_max_mps))
+
+
+class VehicleClock:
+    """Estimate of one vehicle's simulated clock from the ``time_boot_ms`` stamps it sends.
+
+    The rate (the simulator's speed-up) is measured over the last few wall seconds, so a
+    change of speed-up is followed within about ``window_s``.
+    """
+
+    def __init__(self, window_s: float = 2.0):
+        self.window_s = window_s
+        self._samples: list[tuple[float, float]] = []  # (wall, boot)
+        self.rate = 1.0
+
+    def add(self, wall_s: float, boot_s: float) -> None:
+        if self._samples and boot_s < self._samples[-1][1] - 1.0:  # vehicle rebooted
+            self._samples.clear()
+        self._samples.append((wall_s, boot_s))
+        cut = wall_s - self.window_s
+        while len(self._samples) > 2 and self._samples[0][0] < cut:
+            self._samples.pop(0)
+        (w0, b0), (w1, b1) = self._samples[0], self._samples[-1]
+        if w1 - w0 > 0.2:
+            self.rate = max(0.0, (b1 - b0) / (w1 - w0))
+
+    def now(self, wall_s: float) -> float | None:
+        if not self._samples:
+            return None
+        w, b = self._samples[-1]
+        return b + self.rate * max(0.0, wall_s - w)
+
+
+# --------------------------------------------------------------------------- executive
+
+
+@dataclass
+class _Vehicle:
+    id: int
+    sysid: int
+    altitude_m: float
+    v_min_nominal_mps: float
+    v_max_nominal_mps: float
+    sensor_nominal_m: float
+    phase: Phase = Phase.WAITING
+    t0_boot_s: float | None = None  # vehicle clock at the strike mission's start
+    clock: VehicleClock = field(default_factory=VehicleClock)
+    waypoints_km: np.ndarray | None = None  # strike path (start excluded): items 1..n
+    first_wp_seq: int = 1
+    last_wp_seq: int | None = None
+    arrival_t_s: float | None = None
+    v_cmd_mps: float | None = None
+    last_cmd_wall: float = 0.0
+    survey_last_seq: int | None = None
+    v_min_mps: float = 0.0
+    v_max_mps: float = 0.0
+    sensor_m: float = 0.0
+    track: list = field(default_factory=list)
+
+
+class FlightExecutive:
+    """Flies one scenario with the vehicles reachable through ``client``."""
+
+    def __init__(self, client: GcsClient, scenario: Scenario, config: ExecutiveConfig | None = None, *,
+                 viewer: Any = None, console: Any = None, clock: Callable[[], float] = time.monotonic):
+        self.client = client
+        self.scenario = scenario
+        self.config = config or ExecutiveConfig()
+        self.viewer = viewer
+        self.console = console
+        self.clock = clock
+        self.planner = RendezvousPlanner(scenario, method=self.config.method)
+        self.record = MissionRecord(scenario=scenario.name, method=self.config.method)
+        self.vehicles: dict[int, _Vehicle] = {
+            v.id: _Vehicle(v.id, v.sysid, v.altitude_m, v.v_min_mps, v.v_max_mps, v.sensor_range_m,
+                           v_min_mps=v.v_min_mps, v_max_mps=v.v_max_mps, sensor_m=v.sensor_range_m)
+            for v in scenario.vehicles}
+        self.by_sysid = {v.sysid: v for v in self.vehicles.values()}
+        self.plan: RendezvousPlan | None = None
+        self.survey_plan = None
+        self._events: asyncio.Queue = asyncio.Queue()
+        self._replan_reasons: list[tuple[str, int | None, float | None]] = []
+        self._finished = asyncio.Event()
+        self._strike_done = False
+        self._speedup_now: float | None = None
+        self._paused = False
+        self._remove_handler = None
+
+    # ------------------------------------------------------------------ output
+
+    def say(self, text: str, t_s: float | None = None) -> None:
+        stamp = "" if t_s is None else f"t={t_s:8.2f}s  "
+        self.record.event(t_s, text)
+        if self.console is not None:
+            self.console.print(f"[dim]{stamp}[/dim]{text}")
+        if self.viewer is not None:
+            self.viewer.log_event(t_s if t_s is not None else 0.0, text)
+
+    # ------------------------------------------------------------------ clocks
+
+    def _on_message(self, msg, now: float) -> None:
+        v = self.by_sysid.get(msg.get_srcSystem())
+        if v is None:
+            return
+        tb = getattr(msg, "time_boot_ms", None)
+        if tb is not None and msg.get_type() in ("SYSTEM_TIME", "GLOBAL_POSITION_INT", "ATTITUDE"):
+            v.clock.add(now, tb / 1000.0)
+
+    def mission_time(self, v: _Vehicle, boot_s: float | None = None) -> float | None:
+        if v.t0_boot_s is None:
+            return None
+        b = v.clock.now(self.clock()) if boot_s is None else boot_s
+        return None if b is None else b - v.t0_boot_s
+
+    def team_time(self) -> float:
+        """Mission time now: the mean over vehicles whose clock is known."""
+        ts = [self.mission_time(v) for v in self.vehicles.values() if v.phase != Phase.LOST]
+        ts = [t for t in ts if t is not None]
+        return float(np.mean(ts)) if ts else 0.0
+
+    # ------------------------------------------------------------------ state
+
+    def _position_km(self, v: _Vehicle, at_boot_s: float | None = None) -> tuple[float, float] | None:
+        st = self.client.state(v.sysid)
+        if st.position is None or st.position.xy_km is None:
+            return None
+        x, y = st.position.xy_km
+        if at_boot_s is not None and st.time_boot_s is not None and st.groundspeed_mps and st.heading_deg is not None:
+            dt = at_boot_s - st.time_boot_s  # extrapolate along the heading to the instant asked
+            if 0 < dt < 30:
+                h = math.radians(st.heading_deg)
+                x += st.groundspeed_mps * dt / 1000.0 * math.sin(h)
+                y += st.groundspeed_mps * dt / 1000.0 * math.cos(h)
+        return (float(x), float(y))
+
+    def _limits(self, v: _Vehicle) -> None:
+        lim = self.client.state(v.sysid).limits
+        if lim.v_min_mps is not None:
+            v.v_min_mps = float(lim.v_min_mps)
+        if lim.v_max_mps is not None:
+            v.v_max_mps = float(lim.v_max_mps)
+        if lim.sensor_range_m is not None:
+            v.sensor_m = float(lim.sensor_range_m)
+
+    # ------------------------------------------------------------------ run
+
+    async def run(self) -> MissionRecord:
+        self._remove_handler = self.client.link.add_handler(self._on_message)
+        events = self.client.subscribe()
+        control = None
+        try:
+            await self._discover()
+            await self._initial_plan_and_start()
+            control = asyncio.create_task(self._control_loop(), name="speed-control")
+            deadline = self.clock() + self.config.mission_timeout_s
+            while not self._finished.is_set():
+                if self.clock() > deadline:
+                    raise ExecutiveError(f"mission not finished after {self.config.mission_timeout_s:.0f} s wall")
+                if control.done():
+                    control.result()  # re-raise a crash of the control loop
+                try:
+                    await self._handle(await events.get(timeout_s=0.2))
+                except (asyncio.TimeoutError, TimeoutError):
+                    pass
+                while not events.empty():
+                    await self._handle(events.get_nowait())
+                await self._drain_requests()
+            self._finish()
+            return self.record
+        finally:
+            if control is not None:
+                control.cancel()
+                try:
+                    await control
+                except (asyncio.CancelledError, Exception):
+                    pass
+            events.close()
+            if self._remove_handler is not None:
+                self._remove_handler()
+
+    async def _discover(self) -> None:
+        sysids = [v.sysid for v in self.vehicles.values()]
+        self.say(f"waiting for {len(sysids)} vehicles (system ids {sysids})")
+        try:
+            await self.client.wait_for_vehicles(sysids, timeout_s=self.config.discover_timeout_s)
+        except Exception as exc:
+            raise ExecutiveError(f"vehicles not found: {exc}") from None
+        for v in self.vehicles.values():  # read limits (PARAM_VALUE) and wait for a position
+            for name in ("AIRSPEED_MIN", "AIRSPEED_MAX"):
+                try:
+                    await self.client.param_get(v.sysid, name)
+                except Exception:
+                    pass
+            deadline = self.clock() + 5.0
+            while self._position_km(v) is None and self.clock() < deadline:
+                await asyncio.sleep(0.05)
+            if self._position_km(v) is None:
+                raise ExecutiveError(f"vehicle {v.id}: no position from system {v.sysid}")
+            self._limits(v)
+        self.say("all vehicles discovered: " + ", ".join(
+            f"UAV{v.id} v={v.v_min_mps:.0f}-{v.v_max_mps:.0f} m/s" for v in self.vehicles.values()))
+        if self.config.strike_speedup is not None:
+            await self.set_speedup(self.config.strike_speedup)
+
+    async def set_speedup(self, speedup: float) -> None:
+        """SIM_SPEEDUP on every vehicle (simulators; 0 pauses). Vehicles without it ignore it."""
+        self._speedup_now = speedup
+        await asyncio.gather(*(self._param_set_quiet(v.sysid, "SIM_SPEEDUP", speedup)
+                               for v in self.vehicles.values() if v.phase != Phase.LOST))
+
+    async def _param_set_quiet(self, sysid: int, name: str, value: float) -> None:
+        try:
+            await self.client.param_set(sysid, name, value)
+        except Exception as exc:
+            log.info("param %s on %d not set: %s", name, sysid, exc)
+
+    def _states(self, ids, at_boot: dict[int, float] | None = None) -> list[VehicleState]:
+        out = []
+        for vid in ids:
+            v = self.vehicles[vid]
+            pos = self._position_km(v, None if at_boot is None else at_boot.get(vid))
+            out.append(VehicleState(vid, pos, v.v_min_mps, v.v_max_mps))
+        return out
+
+    async def _initial_plan_and_start(self) -> None:
+        ids = sorted(self.vehicles)
+        states = self._states(ids)
+        t_plan = time.perf_counter()
+        plan = self.planner.plan(states, t_s=0.0, reason="initial")
+        dt_ms = 1000 * (time.perf_counter() - t_plan)
+        self._announce(plan, dt_ms)
+        await self._fly_plan(plan, start=True)
+
+    def _announce(self, plan: RendezvousPlan, plan_ms: float) -> None:
+        self.plan = plan
+        self.record.add_plan(plan, plan_ms=plan_ms)
+        speeds = ", ".join(f"UAV{a.id} {a.v_mps:.1f} m/s" for a in plan.assignments)
+        self.say(f"plan ({plan.reason}): team {list(plan.team)} ETA {plan.eta_s:.2f} s "
+                 f"(arrive at t={plan.arrival_t_s:.2f} s), team cost {plan.team_cost:.4f}; {speeds}"
+                 + (f"; dropped {list(plan.dropped)}" if plan.dropped else "")
+                 + f"  [{plan_ms:.1f} ms]", plan.t_s)
+        if self.viewer is not None:
+            self._view_plan(plan)
+
+    async def _fly_plan(self, plan: RendezvousPlan, *, start: bool) -> None:
+        """Upload the strike missions of the plan's team (and region missions of the dropped)."""
+        missions: dict[int, tuple] = {}
+        for a in plan.assignments:
+            v = self.vehicles[a.id]
+            wps = np.asarray(a.waypoints_km, dtype=float)
+            items = mi.strike_mission(wps, origin=self.scenario.origin, altitude_m=v.altitude_m,
+                                      airspeed_mps=a.v_mps)
+            missions[v.sysid] = items
+            v.waypoints_km = wps[1:]
+            v.first_wp_seq = 1
+            v.last_wp_seq = len(items) - 1
+            v.arrival_t_s = plan.arrival_t_s
+            v.v_cmd_mps = a.v_mps
+            v.phase = Phase.STRIKE
+        for vid in plan.dropped:
+            v = self.vehicles[vid]
+            if v.phase in (Phase.STRIKE, Phase.WAITING):
+                missions[v.sysid] = self._region_mission(v)
+                v.phase = Phase.TRANSIT
+                v.arrival_t_s = None
+                self.record.drop(vid)
+                self.say(f"UAV{vid} dropped from the strike team: to the border region", plan.t_s)
+        t0 = self.clock()
+        reports = await self.client.upload_missions(missions, verify=True)
+        self.record.upload_latency(plan.reason, 1000 * (self.clock() - t0))
+        if start:
+            await asyncio.gather(*(self._start(self.by_sysid[s]) for s in missions))
+            self.say("missions uploaded, verified and started", 0.0)
+        else:
+            # vehicles already flying AUTO switch to the new mission on acceptance; a vehicle that
+            # is not (e.g. it was holding) is started.
+            for s in missions:
+                st = self.client.state(s)
+                if st.mission_state not in (None, 3):  # 3 = MISSION_STATE_ACTIVE
+                    await self.client.start_mission(s)
+        return reports
+
+    async def _start(self, v: _Vehicle) -> None:
+        """MAV_CMD_MISSION_START; the mission clock's zero is the vehicle's clock between the
+        command's sending and its ACK (the vehicle starts in between)."""
+        sent = self.clock()
+        await self.client.start_mission(v.sysid)
+        acked = self.clock()
+        if v.t0_boot_s is None:
+            b0, b1 = v.clock.now(sent), v.clock.now(acked)
+            v.t0_boot_s = None if b0 is None else 0.5 * (b0 + b1)
+            self.record.start_uncertainty_s = max(self.record.start_uncertainty_s, 0.5 * (b1 - b0))
+
+    def _region_mission(self, v: _Vehicle):
+        region = self.scenario.surveillance.polygon if self.scenario.surveillance is not None else None
+        pos = self._position_km(v)
+        if region is None:  # no region: return to base
+            target = np.asarray(self.scenario.vehicle(v.id).base_km, dtype=float)
+        else:
+            target = np.asarray(shapely.ops.nearest_points(region, shapely.Point(pos))[0].coords[0])
+        return mi.surveillance_mission(target[None, :], origin=self.scenario.origin, altitude_m=v.altitude_m,
+                                       airspeed_mps=min(max(v.v_min_mps, 0.5 * (v.v_min_mps + v.v_max_mps)),
+                                                        v.v_max_mps),
+                                       loiter_radius_m=self.config.region_loiter_radius_m)
+
+    # ------------------------------------------------------------------ events
+
+    async def _handle(self, ev) -> None:
+        v = self.by_sysid.get(getattr(ev, "sysid", None))
+        if v is None:
+            return
+        if isinstance(ev, LimitsChanged):
+            await self._on_limits(v, ev)
+        elif isinstance(ev, MissionItemReached):
+            self._on_reached(v, ev)
+        elif isinstance(ev, LinkLost):
+            if v.phase != Phase.LOST:
+                prev = v.phase
+                v.phase = Phase.LOST
+                self.record.link_event(v.id, "lost", self.team_time())
+                self.say(f"UAV{v.id} link lost (silent {ev.silent_s:.1f} s)", self.team_time())
+                if prev == Phase.STRIKE:
+                    self._replan_reasons.append(("link-loss", v.id, None))
+                self._check_phase_end()
+        elif isinstance(ev, LinkRegained):
+            if v.phase == Phase.LOST:
+                self.record.link_event(v.id, "regained", self.team_time())
+                self.say(f"UAV{v.id} link regained after {ev.outage_s:.1f} s", self.team_time())
+                self._limits(v)
+                if not self._strike_done:
+                    v.phase = Phase.WAITING
+                    self._replan_reasons.append(("link-regained", v.id, None))
+                elif self.survey_plan is None:
+                    v.phase = Phase.ARRIVED
+                else:
+                    v.phase = Phase.STANDBY
+                    await self.client.upload_missions({v.sysid: self._region_mission(v)})
+                    await self.client.start_mission(v.sysid)
+
+    async def _on_limits(self, v: _Vehicle, ev: LimitsChanged) -> None:
+        old = (v.v_min_mps, v.v_max_mps, v.sensor_m)
+        self._limits(v)
+        new = (v.v_min_mps, v.v_max_mps, v.sensor_m)
+        if new == old or v.t0_boot_s is None:
+            return
+        t_s = self.mission_time(v, ev.time_boot_s)
+        if new[1] != old[1] or new[0] != old[0]:
+            k = v.v_max_mps / v.v_max_nominal_mps
+            self.record.fault(t_s, v.id, "actuator", k)
+            self.say(f"FAULT UAV{v.id}: loss of effectiveness k={k:.3f}, v_max {old[1]:.1f} -> "
+                     f"{v.v_max_mps:.1f} m/s", t_s)
+        if new[2] != old[2]:
+            m = v.sensor_m / v.sensor_nominal_m
+            self.record.fault(t_s, v.id, "sensor", m)
+            self.say(f"FAULT UAV{v.id}: sensor range {old[2]:.0f} -> {v.sensor_m:.0f} m (x{m:.3f})", t_s)
+        if not self._strike_done and any(x.phase == Phase.STRIKE for x in self.vehicles.values()):
+            if v.phase == Phase.STRIKE or new[1] != old[1]:
+                self._replan_reasons.append(("fault", v.id, ev.time_boot_s))
+
+    def _on_reached(self, v: _Vehicle, ev: MissionItemReached) -> None:
+        t_s = self.mission_time(v, ev.time_boot_s)
+        if ev.position is not None and ev.position.xy_km is not None and t_s is not None:
+            v.track.append((t_s, *ev.position.xy_km))
+        if v.phase == Phase.STRIKE and v.last_wp_seq is not None and ev.seq == v.last_wp_seq:
+            v.phase = Phase.ARRIVED
+            self.record.arrival(v.id, t_s)
+            plan_t = self.plan.arrival_t_s if self.plan else float("nan")
+            self.say(f"UAV{v.id} at the target (planned t={plan_t:.2f} s, error {t_s - plan_t:+.2f} s)", t_s)
+            self._check_phase_end()
+        elif v.phase == Phase.SURVEY and v.survey_last_seq is not None and ev.seq == v.survey_last_seq:
+            v.phase = Phase.DONE
+            self.record.survey_done(v.id, t_s)
+            self.say(f"UAV{v.id} finished its surveillance lanes", t_s)
+            self._check_phase_end()
+
+    def _check_phase_end(self) -> None:
+        if not self._strike_done and self.plan is not None:
+            if not any(v.phase in (Phase.STRIKE, Phase.WAITING) for v in self.vehicles.values()):
+                self._strike_done = True
+                arrivals = self.record.arrivals
+                if arrivals:
+                    spread = max(arrivals.values()) - min(arrivals.values())
+                    self.say(f"strike complete: {len(arrivals)} vehicles at the target, arrival spread "
+                             f"{spread:.3f} s", self.team_time())
+                if self.config.survey and self.scenario.surveillance is not None:
+                    self._replan_reasons.append(("surveillance", None, None))
+                else:
+                    self._finished.set()
+        elif self.survey_plan is not None:
+            if not any(v.phase == Phase.SURVEY for v in self.vehicles.values()):
+                self._finished.set()
+
+    async def _drain_requests(self) -> None:
+        if not self._replan_reasons:
+            return
+        reasons, self._replan_reasons = self._replan_reasons, []
+        if any(r[0] == "surveillance" for r in reasons):
+            await self._plan_surveillance()
+            return
+        if self._strike_done:
+            return
+        fault_boots = [r for r in reasons if r[2] is not None]
+        reason = reasons[0][0]
+        await self._replan(reason, fault_boots[0] if fault_boots else None)
+
+    async def _replan(self, reason: str, fault: tuple | None) -> None:
+        ids = sorted(vid for vid, v in self.vehicles.items() if v.phase in (Phase.STRIKE, Phase.WAITING))
+        if not ids:
+            return
+        if fault is not None:  # plan from the fault instant: its vehicle's stamp, others extrapolated
+            fv = self.vehicles[fault[1]]
+            t_s = self.mission_time(fv, fault[2])
+            at_boot = {}
+            for vid in ids:
+                v = self.vehicles[vid]
+                at_boot[vid] = (t_s + v.t0_boot_s) if v.t0_boot_s is not None else None
+        else:
+            t_s = self.team_time()
+            at_boot = {vid: (t_s + self.vehicles[vid].t0_boot_s) for vid in ids
+                       if self.vehicles[vid].t0_boot_s is not None}
+        for vid in ids:
+            self._limits(self.vehicles[vid])
+        states = self._states(ids, at_boot)
+        t_plan = time.perf_counter()
+        plan = self.planner.plan(states, t_s=t_s, reason=reason)
+        dt_ms = 1000 * (time.perf_counter() - t_plan)
+        self._announce(plan, dt_ms)
+        await self._fly_plan(plan, start=False)
+
+    # ------------------------------------------------------------------ speed control
+
+    async def _control_loop(self) -> None:
+        while True:
+            await asyncio.sleep(self.config.control_period_s)
+            now = self.clock()
+            for v in self.vehicles.values():
+                self._sample_track(v)
+                if v.phase != Phase.STRIKE or v.waypoints_km is None or v.arrival_t_s is None:
+                    continue
+                st = self.client.state(v.sysid)
+                if st.position is None or st.position.xy_km is None or st.time_boot_s is None:
+                    continue
+                if st.mission_seq is None or st.mission_seq < v.first_wp_seq:
+                    continue
+                t_s = self.mission_time(v, st.time_boot_s)
+                if t_s is None:
+                    continue
+                d_km = remaining_path_km(st.position.xy_km, v.waypoints_km, st.mission_seq - v.first_wp_seq)
+                left = v.arrival_t_s - t_s
+                if left < 1.0 or d_km < 0.2:
+                    continue
+                cmd = speed_command(d_km, left, v.v_min_mps, v.v_max_mps)
+                if v.v_cmd_mps is None or (abs(cmd - v.v_cmd_mps) > self.config.speed_deadband_mps
+                                           and now - v.last_cmd_wall > 0.2):
+                    v.v_cmd_mps = cmd
+                    v.last_cmd_wall = now
+                    asyncio.ensure_future(self._change_speed(v.sysid, cmd))
+            if self.viewer is not None:
+                self._view_status()
+
+    async def _change_speed(self, sysid: int, v_mps: float) -> None:
+        try:
+            await self.client.change_speed(sysid, v_mps)
+            self.record.speed_corrections += 1
+        except Exception as exc:
+            log.info("speed change on %d failed: %s", sysid, exc)
+
+    def _sample_track(self, v: _Vehicle) -> None:
+        try:
+            st = self.client.state(v.sysid)
+        except Exception:
+            return
+        if st.position is None or st.position.xy_km is None or st.time_boot_s is None:
+            return
+        t_s = self.mission_time(v, st.time_boot_s)
+        if t_s is None:
+            return
+        if not v.track or t_s - v.track[-1][0] >= self.config.track_period_s:
+            v.track.append((t_s, *st.position.xy_km))
+
+    # ------------------------------------------------------------------ surveillance
+
+    async def _plan_surveillance(self) -> None:
+        avail = [v for v in self.vehicles.values() if v.phase not in (Phase.LOST,)]
+        if not avail:
+            self._finished.set()
+            return
+        for v in avail:
+            self._limits(v)
+        sv = [SurveyVehicle(v.id, v.v_min_mps, v.v_max_mps, v.sensor_m, v.v_max_nominal_mps, v.sensor_nominal_m)
+              for v in avail]
+        entry = {v.id: self._position_km(v) for v in avail}
+        spec = self.scenario.surveillance
+        t_plan = time.perf_counter()
+        chosen, other = choose_team(spec.polygon_km, sv, alpha=spec.alpha, split=self.config.split,
+                                    entry_km=entry)
+        dt_ms = 1000 * (time.perf_counter() - t_plan)
+        self.survey_plan = chosen
+        self.record.surveillance_plan(chosen, other, plan_ms=dt_ms)
+        t_s = self.team_time()
+        self.say(f"surveillance ({chosen.split} split, alpha={chosen.alpha}): team {list(chosen.members)} "
+                 f"cost {chosen.team_cost:.3f}"
+                 + (f" vs {list(other.members)} cost {other.team_cost:.3f}" if other is not None else "")
+                 + f"; completion {chosen.completion_h:.2f} h", t_s)
+        missions = {}
+        for vs in chosen.vehicles:
+            v = self.vehicles[vs.id]
+            items = mi.surveillance_mission(vs.waypoints_km, origin=self.scenario.origin, altitude_m=v.altitude_m,
+                                            airspeed_mps=vs.v_mps,
+                                            loiter_radius_m=self.config.region_loiter_radius_m)
+            missions[v.sysid] = items
+            v.survey_last_seq = len(items) - 2  # the last lane waypoint (a loiter follows)
+            v.phase = Phase.SURVEY
+        for v in avail:
+            if v.id not in chosen.members:
+                missions[v.sysid] = self._region_mission(v)
+                v.phase = Phase.STANDBY
+        if self.viewer is not None:
+            self.viewer.set_lanes({vs.id: vs.waypoints_km for vs in chosen.vehicles})
+        await self.client.upload_missions(missions, verify=True)
+        for s in missions:
+            st = self.client.state(s)
+            if st.mission_state != 3:
+                await self.client.start_mission(s)
+        if self.config.survey_speedup is not None:
+            await self.set_speedup(self.config.survey_speedup)
+
+    # ------------------------------------------------------------------ end
+
+    def _finish(self) -> None:
+        for v in self.vehicles.values():
+            self.record.tracks[v.id] = v.track
+        self.record.link_stats = dataclasses.asdict(self.client.link.stats)
+
+    # ------------------------------------------------------------------ viewer
+
+    def _view_plan(self, plan: RendezvousPlan) -> None:
+        self.viewer.set_paths({a.id: a.waypoints_km for a in plan.assignments})
+        curves = {}
+        for vid, f in plan.coordination.items():
+            ths, cs = [], []
+            for a, b in f.arrival_set:
+                th = np.linspace(a, b, 60)
+                ths += list(th) + [np.nan]
+                cs += list(np.asarray(f(th), dtype=float)) + [np.nan]
+            if ths:
+                curves[vid] = (np.asarray(ths), np.asarray(cs))
+        try:
+            self.viewer.set_coordination_plot(curves, window_s=plan.team_windows_s, eta_s=plan.eta_s)
+        except Exception as exc:  # a plot is never worth stopping the mission
+            log.info("coordination plot: %s", exc)
+
+    def _view_status(self) -> None:
+        rows, states = [], {}
+        for v in self.vehicles.values():
+            try:
+                st = self.client.state(v.sysid)
+            except Exception:
+                continue
+            if st.position is not None and st.position.xy_km is not None:
+                hdg = st.heading_deg or 0.0
+                states[v.id] = dict(x_km=st.position.xy_km[0], y_km=st.position.xy_km[1], alt_m=v.altitude_m,
+                                    heading_rad=math.pi / 2 - math.radians(hdg),
+                                    speed_mps=st.airspeed_mps or 0.0)
+            cost = None
+            if self.plan is not None and v.id in self.plan.team:
+                cost = self.plan.assignment(v.id).cost
+            rows.append(dict(id=v.id, speed_mps=st.airspeed_mps, cost=cost, v_min_mps=v.v_min_mps,
+                             v_max_mps=v.v_max_mps, state=v.phase.value))
+        if states:
+            self.viewer.update_vehicles(states)
+        self.viewer.set_status(mission_time_s=self.team_time(), speedup=self._speedup_now or 0.0,
+                               paused=self._paused, team=list(self.plan.team) if self.plan else [],
+                               eta_s=self.plan.arrival_t_s if self.plan else None, vehicles=rows)

@@ -1,0 +1,169 @@
+"""The mission record: what the flight executive decided and measured (SPEC 9 `demo --report`).
+
+JSON keys (SPEC 9, at least): ``plans`` (each: t_s, reason, team, eta_s, team_cost, vehicles
+[{id, v_mps, cost, path_km}], plus arrival_t_s, mission_cost, dropped, the situation it was
+planned from and the planning time), ``faults`` ([{t_s, vehicle, kind, value}] as detected by
+the GCS from the vehicles' parameters), ``arrivals`` ({vehicle id: t_s}), ``arrival_spread_s``,
+``dropped`` ([ids]), ``surveillance`` ({members, split, alpha, team_cost, completion_h,
+vehicles [...], alternative}), ``events``, ``upload_latency_ms`` and ``tracks``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["MissionRecord"]
+
+
+def _f(x) -> float | None:
+    return None if x is None else float(x)
+
+
+@dataclass
+class MissionRecord:
+    scenario: str
+    method: str
+    plans: list[dict] = field(default_factory=list)
+    faults: list[dict] = field(default_factory=list)
+    arrivals: dict[int, float] = field(default_factory=dict)
+    dropped: list[int] = field(default_factory=list)
+    surveillance: dict | None = None
+    survey_finished: dict[int, float] = field(default_factory=dict)
+    events: list[dict] = field(default_factory=list)
+    links: list[dict] = field(default_factory=list)
+    upload_latency_ms: list[dict] = field(default_factory=list)
+    speed_corrections: int = 0
+    start_uncertainty_s: float = 0.0  # half the mission-start round trip, vehicle clock
+    tracks: dict[int, list] = field(default_factory=dict)
+    link_stats: dict = field(default_factory=dict)
+
+    def event(self, t_s, text: str) -> None:
+        self.events.append({"t_s": _f(t_s), "text": text})
+
+    def add_plan(self, plan, *, plan_ms: float) -> None:
+        self.plans.append({
+            "t_s": plan.t_s, "reason": plan.reason, "method": plan.method, "team": list(plan.team),
+            "eta_s": plan.eta_s, "arrival_t_s": plan.arrival_t_s, "team_cost": plan.team_cost,
+            "mission_cost": plan.mission_cost, "dropped": list(plan.dropped),
+            "team_windows_s": [list(w) for w in plan.team_windows_s],
+            "vehicles": [{"id": a.id, "v_mps": a.v_mps, "cost": a.cost, "path_km": a.path_km,
+                          "waypoints_km": np.asarray(a.waypoints_km).tolist()} for a in plan.assignments],
+            "candidates": [{"members": list(c.members), "windows_s": [list(w) for w in c.windows_s],
+                            "eta_team_s": c.eta_team_s, "team_cost": c.team_cost,
+                            "eta_mission_s": c.eta_mission_s, "mission_cost": c.mission_cost}
+                           for c in plan.candidates],
+            "situation": [{"id": s.id, "position_km": list(s.position_km), "v_min_mps": s.v_min_mps,
+                           "v_max_mps": s.v_max_mps} for s in plan.situation],
+            "plan_ms": plan_ms,
+        })
+
+    def drop(self, vid: int) -> None:
+        if vid not in self.dropped:
+            self.dropped.append(vid)
+
+    def fault(self, t_s, vid: int, kind: str, value: float) -> None:
+        self.faults.append({"t_s": _f(t_s), "vehicle": vid, "kind": kind, "value": float(value)})
+
+    def arrival(self, vid: int, t_s) -> None:
+        self.arrivals[vid] = float(t_s)
+
+    def link_event(self, vid: int, what: str, t_s) -> None:
+        self.links.append({"vehicle": vid, "event": what, "t_s": _f(t_s)})
+
+    def upload_latency(self, reason: str, ms: float) -> None:
+        self.upload_latency_ms.append({"reason": reason, "ms": ms})
+
+    def survey_done(self, vid: int, t_s) -> None:
+        self.survey_finished[vid] = float(t_s)
+
+    def surveillance_plan(self, chosen, other, *, plan_ms: float) -> None:
+        def team(t):
+            return {"members": list(t.members), "split": t.split, "alpha": t.alpha, "team_cost": t.team_cost,
+                    "completion_h": t.completion_h,
+                    "vehicles": [{"id": v.id, "v_mps": v.v_mps, "cost": v.cost, "fuel": v.fuel,
+                                  "time_h": v.time_h, "strip_length_km": v.strip_length_km,
+                                  "distance_km": v.distance_km, "lane_km": v.lane_km,
+                                  "sensor_range_m": v.sensor_range_m,
+                                  "strip_km": np.nan_to_num(np.asarray(v.strip_km), nan=-1e9).tolist(),
+                                  "waypoints_km": np.asarray(v.waypoints_km).tolist()} for v in t.vehicles]}
+        self.surveillance = team(chosen)
+        self.surveillance["alternative"] = None if other is None else team(other)
+        self.surveillance["plan_ms"] = plan_ms
+
+    @property
+    def arrival_spread_s(self) -> float | None:
+        if not self.arrivals:
+            return None
+        return max(self.arrivals.values()) - min(self.arrivals.values())
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario, "method": self.method, "plans": self.plans, "faults": self.faults,
+            "arrivals": {str(k): v for k, v in sorted(self.arrivals.items())},
+            "arrival_spread_s": self.arrival_spread_s, "dropped": self.dropped,
+            "surveillance": None if self.surveillance is None else
+            {**self.surveillance, "finished_t_s": {str(k): v for k, v in self.survey_finished.items()}},
+            "events": self.events, "links": self.links, "upload_latency_ms": self.upload_latency_ms,
+            "speed_corrections": self.speed_corrections,
+            "start_uncertainty_s": self.start_uncertainty_s, "link_stats": self.link_stats,
+            "tracks": {str(k): [list(p) for p in v] for k, v in self.tracks.items()},
+        }
+
+    def write(self, path: str | Path) -> Path:
+        p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(json.dumps(self.to_json(), indent=1))
+        return p
+
+    def print_summary(self, console) -> None:
+        from rich.table import Table
+
+        t = Table(title=f"plans ({self.scenario}, method {self.method})")
+        for col in ("t (s)", "reason", "team", "ETA (s)", "arrive t (s)", "team cost", "mission cost",
+                    "speeds (m/s)", "dropped", "plan (ms)"):
+            t.add_column(col)
+        for p in self.plans:
+            t.add_row(f"{p['t_s']:.1f}", p["reason"], str(p["team"]), f"{p['eta_s']:.2f}", f"{p['arrival_t_s']:.2f}",
+                      f"{p['team_cost']:.4f}", "-" if p["mission_cost"] is None else f"{p['mission_cost']:.4f}",
+                      ", ".join(f"{v['id']}:{v['v_mps']:.1f}" for v in p["vehicles"]), str(p["dropped"] or "-"),
+                      f"{p['plan_ms']:.1f}")
+        console.print(t)
+        if self.faults:
+            ft = Table(title="faults detected")
+            for col in ("t (s)", "vehicle", "kind", "value"):
+                ft.add_column(col)
+            for f in self.faults:
+                ft.add_row("-" if f["t_s"] is None else f"{f['t_s']:.2f}", str(f["vehicle"]), f["kind"],
+                           f"{f['value']:.3f}")
+            console.print(ft)
+        if self.arrivals:
+            at = Table(title="arrivals at the target")
+            at.add_column("vehicle")
+            at.add_column("t (s)")
+            planned = self.plans[-1]["arrival_t_s"] if self.plans else float("nan")
+            at.add_column("error vs plan (s)")
+            for vid, ts in sorted(self.arrivals.items()):
+                at.add_row(f"UAV{vid}", f"{ts:.3f}", f"{ts - planned:+.3f}")
+            console.print(at)
+            console.print(f"arrival spread: [bold]{self.arrival_spread_s:.3f} s[/bold]; "
+                          f"speed corrections sent: {self.speed_corrections}; dropped: {self.dropped or 'none'}")
+        if self.surveillance is not None:
+            s = self.surveillance
+            st = Table(title=f"surveillance: team {s['members']} ({s['split']} split, alpha={s['alpha']})")
+            for col in ("vehicle", "v (m/s)", "cost", "fuel", "time (h)", "strip (km)", "D eq.4.4 (km)",
+                        "lanes (km)", "finished t (s)"):
+                st.add_column(col)
+            for v in s["vehicles"]:
+                fin = self.survey_finished.get(v["id"])
+                st.add_row(f"UAV{v['id']}", f"{v['v_mps']:.0f}", f"{v['cost']:.3f}", f"{v['fuel']:.3f}",
+                           f"{v['time_h']:.3f}", f"{v['strip_length_km']:.2f}", f"{v['distance_km']:.1f}",
+                           f"{v['lane_km']:.1f}", "-" if fin is None else f"{fin:.1f}")
+            console.print(st)
+            alt = s.get("alternative")
+            console.print(f"team cost {s['team_cost']:.3f}" + (
+                f" vs alternative {alt['members']} {alt['team_cost']:.3f}" if alt else ""))
