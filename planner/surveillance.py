@@ -286,8 +286,13 @@ def survey_team(
         raise ValueError(f"speed_rule: expected one of {SPEED_RULES}, got {speed_rule!r}")
     poly = _lanes.as_region(region)
     given = vs
+    if entry_km is not None:
+        entry_km = {k: p for k, p in entry_km.items() if p is not None}  # unknown position: no entry
     if entry_km is not None and all(v.id in entry_km for v in vs):
-        pts = np.asarray([entry_km[v.id] for v in vs], dtype=float)
+        try:
+            pts = np.asarray([entry_km[v.id] for v in vs], dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError("entry_km: expected one finite (x, y) km position per vehicle") from None
         if pts.shape != (len(vs), 2) or not np.all(np.isfinite(pts)):
             raise ValueError(f"entry_km: expected one finite (x, y) km position per vehicle, got shape {pts.shape}")
         along = _lanes.lane_frame(poly).to_aligned(pts)[:, 0]

@@ -332,3 +332,12 @@ def test_entry_points_order_the_strips_along_the_length():
 
     best = min(sum(abs(entries[i][0] - c) for i, c in zip(p, (10.0, 30.0, 50.0))) for p in itertools.permutations((1, 2, 3)))
     assert chosen == pytest.approx(best)
+
+
+def test_unknown_entry_positions_are_ignored():
+    team = [_veh(1), _veh(2)]
+    t = sv.survey_team(REGION, team, alpha=0.5, entry_km={1: None, 2: (61.0, 11.0)})
+    assert t.vehicles[0].waypoints_km[0] == pytest.approx((0.0, 0.05))  # default corner, strip order kept
+    assert t.vehicles[1].waypoints_km[0] == pytest.approx((60.0, 9.95))
+    with pytest.raises(ValueError, match="entry_km"):
+        sv.survey_team(REGION, team, alpha=0.5, entry_km={1: (1.0, 2.0, 3.0), 2: (0.0, 0.0)})
