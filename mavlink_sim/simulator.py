@@ -21,8 +21,9 @@ on any vehicle (shared by all vehicles; 0 pauses). If the stepper cannot keep up
 backlog is dropped rather than chased and :meth:`achieved_speedup` reports what was
 reached.
 
-Frames: each vehicle's local east/north frame (m) is centred on its home; conversion to
-WGS-84 uses pymap3d's ENU functions. Mission item positions are converted once per
+Frames: each vehicle's local east/north frame (m) is centred on its home: (e, n) of
+pymap3d.geodetic2enu for points at the home altitude, with an exact inverse (see
+:meth:`Simulator._enu_to_geodetic`). Mission item positions are converted once per
 accepted upload.
 """
 
@@ -30,6 +31,7 @@ from __future__ import annotations
 
 import math
 import selectors
+import socket
 import threading
 import time
 from typing import Iterable, Sequence
@@ -135,6 +137,9 @@ class Simulator:
             self.fleet.set_loiter(i, 0.0, 0.0, v.params["WP_LOITER_RAD"])
         self._by_sysid = {c.sysid: i for i, c in enumerate(configs)}
         self._next_fault_s: float | None = None
+        self._wake_r, self._wake_w = socket.socketpair()
+        self._wake_r.setblocking(False)
+        self._wake_w.setblocking(False)
 
     # ================================================================ lifecycle
     def __enter__(self) -> "Simulator":
@@ -160,6 +165,7 @@ class Simulator:
     def stop(self) -> None:
         """Stop the thread (joined) and close every socket. Idempotent."""
         self._stop.set()
+        self._wake()
         if self._thread is not None:
             self._thread.join(timeout=10.0)
             self._thread = None
@@ -167,8 +173,17 @@ class Simulator:
             self._closed = True
             for v in self.vehicles:
                 v.link.close()
+            self._wake_r.close()
+            self._wake_w.close()
 
     close = stop
+
+    def _wake(self) -> None:
+        """Interrupt the selector wait (after a change made from another thread)."""
+        try:
+            self._wake_w.send(b"\0")
+        except OSError:
+            pass
 
     @property
     def running(self) -> bool:
@@ -275,6 +290,7 @@ class Simulator:
             self.clock.set_speedup(speedup, self.t_s)
             for v in self.vehicles:
                 v.params.store("SIM_SPEEDUP", self.clock.speedup)
+        self._wake()
 
     def load_mission(self, sysid: int, items: Sequence[MissionItem]) -> None:
         """Install a mission directly (as if uploaded and accepted)."""
@@ -295,12 +311,24 @@ class Simulator:
             v.apply_fault(kind, value, self.t_s, v._state_now(), time.monotonic())
 
     # ================================================================ geodesy
+    def _enu_to_geodetic(self, e, n, lat0, lon0, h0):
+        """Inverse of the horizontal part of geodetic2enu at the home altitude.
+
+        The local frame is (e, n) of the point ON the home-altitude ellipsoid surface; with
+        u = 0 a point 100 km away would sit ~800 m above it and map back ~10 m off. u is
+        found by one correction of the spherical drop -(e^2 + n^2) / 2R (error < 1 mm).
+        """
+        u = -(e * e + n * n) / (2.0 * 6_371_008.8)
+        _, _, h = pymap3d.enu2geodetic(e, n, u, lat0, lon0, h0)
+        lat, lon, _ = pymap3d.enu2geodetic(e, n, u - (h - h0), lat0, lon0, h0)
+        return lat, lon
+
     def _geodetic_all(self):
-        lat, lon, _ = pymap3d.enu2geodetic(self.fleet.x, self.fleet.y, 0.0, self._lat0, self._lon0, self._h0)
+        lat, lon = self._enu_to_geodetic(self.fleet.x, self.fleet.y, self._lat0, self._lon0, self._h0)
         return np.asarray(lat, dtype=float), np.asarray(lon, dtype=float)
 
     def local_to_geodetic(self, i: int, x_m: float, y_m: float) -> tuple[float, float]:
-        lat, lon, _ = pymap3d.enu2geodetic(x_m, y_m, 0.0, self._lat0[i], self._lon0[i], self._h0[i])
+        lat, lon = self._enu_to_geodetic(x_m, y_m, self._lat0[i], self._lon0[i], self._h0[i])
         return float(lat), float(lon)
 
     def items_to_local(self, i: int, items: Sequence[MissionItem]) -> np.ndarray:
@@ -420,6 +448,7 @@ class Simulator:
         try:
             for v in self.vehicles:
                 sel.register(v.link.sock, selectors.EVENT_READ, v)
+            sel.register(self._wake_r, selectors.EVENT_READ, None)
             timeout = 0.0
             while not self._stop.is_set():
                 events = sel.select(timeout)
@@ -427,6 +456,12 @@ class Simulator:
                 with self._lock:
                     for key, _ in events:
                         v = key.data
+                        if v is None:
+                            try:
+                                self._wake_r.recv(4096)
+                            except OSError:
+                                pass
+                            continue
                         for msg, addr in v.link.receive(now):
                             v.on_message(msg, addr, now)
                     for v in self.vehicles:

@@ -43,19 +43,15 @@ class Client:
     def send_raw(self, data: bytes, addr):
         self.sock.sendto(data, addr)
 
-    def pump(self, duration_s: float = 0.05):
-        """Receive for up to duration_s; returns early once something arrived and the
-        socket has nothing more queued."""
-        end = time.monotonic() + duration_s
+    def _receive(self, timeout_s: float) -> bool:
+        """Take every queued datagram, waiting up to timeout_s for the first one."""
         got = False
         while True:
-            self.sock.settimeout(0.0 if got else max(min(end - time.monotonic(), 0.05), 0.001))
+            self.sock.settimeout(0.0 if got else max(timeout_s, 0.001))
             try:
                 data, addr = self.sock.recvfrom(65535)
             except (socket.timeout, BlockingIOError):
-                if got or time.monotonic() >= end:
-                    return
-                continue
+                return got
             got = True
             self.mav.buf = bytearray()
             self.mav.buf_index = 0
@@ -63,6 +59,12 @@ class Client:
             for m in self.mav.parse_buffer(data) or []:
                 if not isinstance(m, (mavlink.MAVLink_bad_data, mavlink.MAVLink_unknown)):
                     self.inbox.append((m, addr, time.monotonic()))
+
+    def pump(self, duration_s: float = 0.05):
+        """Collect everything that arrives during duration_s (wall)."""
+        end = time.monotonic() + duration_s
+        while (left := end - time.monotonic()) > 0:
+            self._receive(min(left, 0.05))
 
     def wait(self, pred, timeout_s: float = 5.0, *, consume: bool = True):
         """First inbox message (oldest first) with pred(msg) true; AssertionError on timeout."""
@@ -75,7 +77,7 @@ class Client:
                     return m
             if time.monotonic() > end:
                 raise AssertionError(f"timed out after {timeout_s} s waiting for a message")
-            self.pump(0.02)
+            self._receive(0.02)
 
     def wait_type(self, mtype: str, sysid: int | None = None, timeout_s: float = 5.0, **fields):
         def pred(m):
