@@ -4,8 +4,8 @@
 the clock (``poll(now) -> list[event]``); ``now`` is the GCS's monotonic clock in seconds.
 It keeps, per system id: autopilot and link health (discovered by HEARTBEAT; *lost* after
 ``link_lost_s`` = 3.5 s without one, QGroundControl's figure, *regained* on the next), position
-(GLOBAL_POSITION_INT, plus local east-north km through :func:`planner.geodesy.geodetic_to_enu_km`
-when an origin is given), heading, air/ground speed (VFR_HUD), the vehicle's simulated time
+(GLOBAL_POSITION_INT, plus local east-north km when an origin is given: :func:`plane_km`, the
+inverse of :func:`planner.geodesy.enu_km_to_geodetic` as mission items use it), heading, air/ground speed (VFR_HUD), the vehicle's simulated time
 (``time_boot_ms`` of SYSTEM_TIME and the stamped messages), mission progress (MISSION_CURRENT,
 MISSION_ITEM_REACHED), parameters (PARAM_VALUE) and its limits: AIRSPEED_MIN / AIRSPEED_MAX (m/s,
 ArduPlane's names) and the sensor-range parameter (:data:`SENSOR_RANGE_PARAMS`).
@@ -28,9 +28,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Callable
 
+import pymap3d
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from planner.geodesy import geodetic_to_enu_km
 from planner.scenario import Origin
 
 __all__ = [
@@ -49,6 +49,7 @@ __all__ = [
     "StatusText",
     "TelemetryEvent",
     "TelemetryStore",
+    "plane_km",
 ]
 
 LINK_LOST_S = 3.5
@@ -217,6 +218,21 @@ class _Record:
         return 1 if self.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA else 0
 
 
+def plane_km(origin: Origin, lat_deg: float, lon_deg: float) -> tuple[float, float]:
+    """Local east/north km of the point of the origin's tangent plane (up = 0) seen at lat/lon.
+
+    The exact inverse of how plans become mission items (``enu_km_to_geodetic(origin, xy, up=0)``,
+    altitude dropped): the plane rises d^2/2R above the ellipsoid (~160 m at 45 km), so a plain
+    ``geodetic_to_enu_km`` at the origin's altitude would be off by ~1 m there.  Two fixed-point
+    steps on the height reach well under a millimetre.
+    """
+    h = origin.alt_m
+    for _ in range(3):
+        e, n, u = pymap3d.geodetic2enu(lat_deg, lon_deg, h, origin.lat_deg, origin.lon_deg, origin.alt_m)
+        h -= u
+    return float(e) / 1000.0, float(n) / 1000.0
+
+
 class TelemetryStore:
     """Vehicle states from messages; events returned by ``update``/``poll`` in order of occurrence."""
 
@@ -282,8 +298,7 @@ class TelemetryStore:
         lat, lon, alt_m, rel_m = gpi[0] / 1e7, gpi[1] / 1e7, gpi[2] / 1000.0, gpi[3] / 1000.0
         xy = None
         if self.origin is not None:
-            e = geodetic_to_enu_km(self.origin, lat, lon)  # ground track, as the plan
-            xy = (float(e[0]), float(e[1]))
+            xy = plane_km(self.origin, lat, lon)
         return Position(lat, lon, alt_m, rel_m, xy)
 
     def state(self, sysid: int, now: float | None = None) -> VehicleState:

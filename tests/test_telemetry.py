@@ -18,7 +18,9 @@ from gcs.telemetry import (
     TelemetryStore,
     VehicleDiscovered,
     VehicleLimits,
+    plane_km,
 )
+from planner.geodesy import enu_km_to_geodetic
 from planner.scenario import Origin
 
 ORIGIN = Origin(45.0, -75.0, 0.0)
@@ -173,3 +175,10 @@ def test_ardupilot_home_offset_in_seqs():
     assert (ev.seq, ev.raw_seq) == (4, 5)
     s = store.state(1)
     assert (s.mission_seq, s.mission_total, s.last_reached_seq) == (2, 9, 4)
+
+
+def test_plane_km_inverts_the_mission_item_conversion_across_the_area():
+    for xy in ([0.0, 0.0], [55.0, 25.0], [-30.0, 60.0], [2.0, 45.0]):
+        lat, lon, _ = enu_km_to_geodetic(ORIGIN, xy)  # what a mission item holds (altitude dropped)
+        back = plane_km(ORIGIN, float(lat), float(lon))
+        assert math.hypot(back[0] - xy[0], back[1] - xy[1]) < 1e-6  # < 1 mm

@@ -1,0 +1,74 @@
+"""``uavcoord export``: the healthy planned strike missions as mission files (SPEC 9, SPEC 7).
+
+For each vehicle of the healthy plan (:class:`planner.rendezvous.RendezvousPlanner`, SPEC 4.4)
+the mission the GCS would upload (:func:`gcs.mission_items.strike_mission`: DO_CHANGE_SPEED
+v_i, then NAV_WAYPOINT along the path at the vehicle's altitude, the target last) is written
+to ``DIR/<scenario>-uav<id>.plan`` (QGroundControl JSON) or ``.waypoints`` ('QGC WPL 110',
+which MAVProxy's ``wp load`` and QGroundControl read).  Home / planned home is the
+vehicle's base.  Vehicles the plan leaves out of the team get no file (they are listed).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from gcs.errors import UsageError
+
+FORMATS = {"plan": ".plan", "wpl": ".waypoints"}
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("scenario", metavar="SCENARIO_OR_NAME", help="scenario TOML file or built-in name (e.g. thesis)")
+    parser.add_argument("--format", choices=tuple(FORMATS), required=True,
+                        help="plan: QGroundControl .plan (JSON); wpl: 'QGC WPL 110' text")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory (created if missing)")
+    parser.add_argument("--method", choices=("thesis", "exact", "envelope"), default="exact",
+                        help="path method of the planner (default exact)")
+
+
+def export_missions(scenario, *, fmt: str, out_dir: Path, method: str = "exact"):
+    """Plan ``scenario`` (healthy) and write one mission file per engaged vehicle.
+
+    Returns (paths written, in the order of ``plan.assignments``; the plan).
+    """
+    from gcs.mission_items import strike_mission, write_plan, write_wpl
+    from planner.geodesy import enu_km_to_geodetic
+    from planner.rendezvous import RendezvousPlanner
+
+    if fmt not in FORMATS:
+        raise ValueError(f"fmt: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    planner = RendezvousPlanner(scenario, method=method)
+    plan = planner.plan(planner.healthy_states())
+    written = []
+    for a in plan.assignments:
+        v = scenario.vehicle(a.id)
+        items = strike_mission(a.waypoints_km, origin=scenario.origin, altitude_m=v.altitude_m, airspeed_mps=a.v_mps)
+        lat, lon, _ = enu_km_to_geodetic(scenario.origin, v.base)
+        home = (round(float(lat), 7), round(float(lon), 7), float(scenario.origin.alt_m))
+        path = out_dir / f"{scenario.name}-uav{a.id}{FORMATS[fmt]}"
+        (write_plan if fmt == "plan" else write_wpl)(path, items, home=home)
+        written.append(path)
+    return written, plan
+
+
+def run(args) -> int:
+    from planner.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out {out}: cannot create directory ({exc.strerror})") from None
+    if not out.is_dir():
+        raise UsageError(f"--out {out}: not a directory")
+    try:
+        written, plan = export_missions(scenario, fmt=args.format, out_dir=out, method=args.method)
+    except OSError as exc:
+        raise UsageError(f"--out {out}: cannot write ({exc.strerror})") from None
+    for path, a in zip(written, plan.assignments):
+        print(f"UAV{a.id}: {path}  (v = {a.v_mps:.1f} m/s, {a.path_km:.3f} km, ETA {plan.eta_s:.1f} s)")
+    if plan.dropped:
+        print(f"not in the team (no file): {', '.join(f'UAV{i}' for i in plan.dropped)}", file=sys.stderr)
+    return 0
