@@ -1,0 +1,113 @@
+"""MAVProxy (the real program, run non-interactively) flies mavlink_sim vehicles.
+
+MAVProxy listens on one UDP port; three simulated vehicles send to it (udpout). It must
+detect all three, switch to vehicle 2, load a QGC WPL 110 file into it and read the
+mission back identical -- the simulator's mission in force for vehicle 2 must be that
+file, and vehicles 1 and 3 must be untouched.
+"""
+
+import os
+import queue
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from mavlink_sim import Simulator, VehicleConfig
+
+WPL = """QGC WPL 110
+0\t0\t3\t16\t0.000000\t0.000000\t0.000000\t0.000000\t45.010000\t-75.010000\t1000.000000\t1
+1\t0\t3\t178\t0.000000\t150.000000\t-1.000000\t0.000000\t0.000000\t0.000000\t0.000000\t1
+2\t0\t3\t16\t0.000000\t0.000000\t0.000000\t0.000000\t45.030000\t-75.020000\t1000.000000\t1
+3\t0\t3\t16\t0.000000\t0.000000\t0.000000\t0.000000\t45.050000\t-75.000000\t1000.000000\t1
+4\t0\t3\t17\t0.000000\t0.000000\t700.000000\t0.000000\t45.060000\t-75.030000\t1000.000000\t1
+"""
+
+
+def free_udp_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def rows(text: str):
+    out = []
+    for line in text.strip().splitlines()[1:]:
+        f = line.split("\t")
+        out.append([int(f[0]), int(f[1]), int(f[2]), int(f[3])] + [round(float(x), 6) for x in f[4:11]] + [int(f[11])])
+    return out
+
+
+class MavProxy:
+    def __init__(self, port: int, cwd: Path):
+        exe = Path(sys.executable).with_name("mavproxy.py")
+        assert exe.exists(), "MAVProxy is a test dependency (pip install -e '.[test]')"
+        self.proc = subprocess.Popen(
+            [sys.executable, str(exe), f"--master=udpin:127.0.0.1:{port}", "--nowait"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            cwd=cwd, env={**os.environ, "HOME": str(cwd)})
+        self.lines: "queue.Queue[str]" = queue.Queue()
+        self.log: list[str] = []
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self):
+        for line in self.proc.stdout:
+            self.lines.put(line.rstrip())
+
+    def expect(self, text: str, timeout_s: float = 20.0) -> str:
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            try:
+                line = self.lines.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            self.log.append(line)
+            if text in line:
+                return line
+        raise AssertionError(f"MAVProxy never printed {text!r}; output:\n" + "\n".join(self.log[-40:]))
+
+    def cmd(self, line: str):
+        self.proc.stdin.write(line + "\n")
+        self.proc.stdin.flush()
+
+    def close(self):
+        try:
+            self.proc.stdin.close()  # EOF ends MAVProxy's input loop
+            self.proc.wait(timeout=10)
+        except Exception:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
+
+
+@pytest.mark.timeout(120)
+def test_mavproxy_sees_three_vehicles_loads_and_reads_back_a_mission(tmp_path):
+    port = free_udp_port()
+    configs = [VehicleConfig(sysid=s, home_lat_deg=45.0 + 0.01 * s, home_lon_deg=-75.0, altitude_m=1000.0,
+                             v_min_mps=89.0, v_max_mps=220.0, sensor_range_m=100.0) for s in (1, 2, 3)]
+    (tmp_path / "in.txt").write_text(WPL)
+    with Simulator(configs, gcs_address=("127.0.0.1", port), speedup=1.0) as sim:
+        mp = MavProxy(port, tmp_path)
+        try:
+            detected = {mp.expect(f"Detected vehicle {s}:1") for s in (1, 2, 3)}
+            assert len(detected) == 3
+            mp.cmd("vehicle 2")
+            mp.expect("Set vehicle 2")
+            mp.cmd(f"wp load {tmp_path / 'in.txt'}")
+            mp.expect("Got MISSION_ACK: TYPE_MISSION: ACCEPTED")
+            mp.cmd(f"wp save {tmp_path / 'out.txt'}")
+            mp.expect("Saved 5 waypoints")
+        finally:
+            mp.close()
+        assert rows((tmp_path / "out.txt").read_text()) == rows(WPL)
+        items = sim.mission_items(2)
+        assert [(it.command, it.x, it.y) for it in items] == [
+            (16, 450100000, -750100000), (178, 0, 0), (16, 450300000, -750200000),
+            (16, 450500000, -750000000), (17, 450600000, -750300000)]
+        assert sim.mission_items(1) == () and sim.mission_items(3) == ()
+        assert all(sim.counters(s).dropped_datagrams == 0 for s in (1, 2, 3))
