@@ -1,0 +1,143 @@
+"""`uavcoord sim`: simulated vehicles alone, for any GCS (SPEC 9, SPEC 6).
+
+The scenario's vehicles (``--count N`` adds vehicles on a ring inside the area, see
+:func:`gcs.fleet.sim_configs`) become :class:`mavlink_sim.Simulator` endpoints, each on its
+own UDP port, all sending to ``--out`` (udpout, PX4-style) and answering whoever talks to
+them. Runs until Ctrl-C (or ``--duration`` wall seconds).
+
+Faults: the scenario's schedule (unless ``--no-scenario-faults``) plus each
+``--fault VEHICLE@T:k=K`` (actuator effectiveness k) or ``--fault VEHICLE@T:m=M`` (sensor
+multiplier); VEHICLE is the scenario's vehicle id (the system id for added vehicles), T is
+that vehicle's mission time in s (seconds since it accepted MAV_CMD_MISSION_START).
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import math
+import re
+import socket
+import time
+
+from gcs.errors import UsageError
+
+__all__ = ["add_arguments", "run", "parse_out"]
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--scenario", default="thesis", help="built-in name or TOML file (default thesis)")
+    p.add_argument("--count", type=int, default=None, help="number of vehicles (default: the scenario's)")
+    p.add_argument("--out", default="udpout:127.0.0.1:14550",
+                   help="where the vehicles send: udpout:HOST:PORT (default udpout:127.0.0.1:14550)")
+    p.add_argument("--speedup", type=float, default=1.0,
+                   help="simulated seconds per wall second, 0 = paused (default 1); "
+                        "also the SIM_SPEEDUP parameter at run time")
+    p.add_argument("--fault", action="append", default=[], metavar="VEHICLE@T:k=K|VEHICLE@T:m=M",
+                   help="scheduled fault in the vehicle's mission time (repeatable)")
+    p.add_argument("--no-scenario-faults", action="store_true", help="ignore the scenario's fault schedule")
+    p.add_argument("--bind", default="127.0.0.1", help="address the vehicle sockets bind (default 127.0.0.1)")
+    p.add_argument("--telemetry-hz", type=float, default=10.0,
+                   help="position/attitude/VFR_HUD rate per wall second (default 10)")
+    p.add_argument("--dt", type=float, default=0.1, help="simulation step, simulated s (default 0.1)")
+    p.add_argument("--signing-key-file", default=None,
+                   help="MAVLink 2 signing: file with 64 hex digits or a passphrase (SHA-256, as MAVProxy)")
+    p.add_argument("--duration", type=float, default=None, help="stop after this many wall seconds")
+
+
+def parse_out(text: str) -> tuple[str, int]:
+    m = re.fullmatch(r"(?:udpout:)?([^:]+):(\d+)", text.strip())
+    if not m:
+        raise UsageError(f"--out: expected udpout:HOST:PORT, got {text!r}")
+    host, port = m.group(1), int(m.group(2))
+    if not 0 < port < 65536:
+        raise UsageError(f"--out: port must be 1..65535, got {port}")
+    try:
+        socket.gethostbyname(host)
+    except OSError:
+        raise UsageError(f"--out: cannot resolve host {host!r}") from None
+    return host, port
+
+
+def _build(args):
+    from gcs.fleet import sim_configs, sim_faults
+    from mavlink_sim.config import ScheduledFault, parse_fault_spec
+    from planner.scenario import load_scenario
+
+    if not (math.isfinite(args.speedup) and args.speedup >= 0):
+        raise UsageError(f"--speedup: expected a number >= 0, got {args.speedup}")
+    if args.count is not None and not 1 <= args.count <= 254:
+        raise UsageError(f"--count: expected 1..254, got {args.count}")
+    if not (math.isfinite(args.telemetry_hz) and 0 <= args.telemetry_hz <= 50):
+        raise UsageError(f"--telemetry-hz: expected 0..50, got {args.telemetry_hz}")
+    if not (math.isfinite(args.dt) and 0 < args.dt <= 1):
+        raise UsageError(f"--dt: expected 0 < dt <= 1 s, got {args.dt}")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise UsageError(f"--duration: expected a positive number of seconds, got {args.duration}")
+    try:
+        ipaddress.ip_address(args.bind)
+    except ValueError:
+        raise UsageError(f"--bind: expected an IPv4 address, got {args.bind!r}") from None
+    out = parse_out(args.out)
+    scenario = load_scenario(args.scenario)
+    try:
+        configs = sim_configs(scenario, count=args.count)
+    except ValueError as exc:
+        raise UsageError(f"--count: {exc}") from None
+    sysids = {c.sysid for c in configs}
+    id_to_sysid = {v.id: v.sysid for v in scenario.vehicles}
+    faults = [] if args.no_scenario_faults else [f for f in sim_faults(scenario) if f.sysid in sysids]
+    for spec in args.fault:
+        try:
+            vehicle, t_s, kind, value = parse_fault_spec(spec)
+        except ValueError as exc:
+            raise UsageError(f"--fault: {exc}") from None
+        sysid = id_to_sysid.get(vehicle, vehicle)
+        if sysid not in sysids:
+            raise UsageError(f"--fault {spec}: no vehicle {vehicle} (vehicles: {sorted(sysids)})")
+        faults.append(ScheduledFault(sysid=sysid, t_s=t_s, kind=kind, value=value))
+    key = None
+    if args.signing_key_file is not None:
+        from mavlink_sim.signing import load_key_file
+        try:
+            key = load_key_file(args.signing_key_file)
+        except ValueError as exc:
+            raise UsageError(f"--signing-key-file: {exc}") from None
+    return scenario, configs, faults, out, key
+
+
+def run(args) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from mavlink_sim.simulator import Simulator
+
+    scenario, configs, faults, out, key = _build(args)
+    try:
+        sim = Simulator(configs, gcs_address=out, bind_host=args.bind, speedup=args.speedup,
+                        dt_s=args.dt, telemetry_hz=args.telemetry_hz, faults=faults, signing_key=key)
+    except OSError as exc:
+        raise UsageError(f"--bind {args.bind}: cannot open the vehicle sockets ({exc.strerror})") from None
+    console = Console()
+    table = Table(title=f"uavcoord sim: {scenario.name}, {len(configs)} vehicles -> udpout:{out[0]}:{out[1]}"
+                        f", speed-up {args.speedup:g}" + (", signed" if key else ""))
+    for col in ("sysid", "udp port", "home lat", "home lon", "alt m", "v_min..v_max m/s", "sensor m"):
+        table.add_column(col, justify="right")
+    for c in configs:
+        table.add_row(str(c.sysid), str(sim.port(c.sysid)), f"{c.home_lat_deg:.6f}", f"{c.home_lon_deg:.6f}",
+                      f"{c.altitude_m:g}", f"{c.v_min_mps:g}..{c.v_max_mps:g}", f"{c.sensor_range_m:g}")
+    console.print(table)
+    for f in faults:
+        console.print(f"fault: vehicle sysid {f.sysid} at mission time {f.t_s:g} s: {f.kind} "
+                      f"{'k' if f.kind == 'actuator' else 'm'} = {f.value:g}")
+    console.print("running; Ctrl-C to stop", style="dim")
+    sim.start()
+    try:
+        end = None if args.duration is None else time.monotonic() + args.duration
+        while end is None or time.monotonic() < end:
+            time.sleep(0.2 if end is None else max(min(0.2, end - time.monotonic()), 0.0))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        sim.stop()
+    console.print(f"stopped at simulated t = {sim.t_s:.1f} s")
+    return 0
