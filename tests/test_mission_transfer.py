@@ -428,3 +428,97 @@ def test_property_any_loss_never_reports_success_with_a_wrong_mission(n, g2v, v2
     else:
         assert up.result is TransferResult.TIMEOUT
         assert v.mission in (old, items)  # the mission in force is never a mix
+
+
+def test_ack_retries_bounds_waiting_for_a_lost_final_ack():
+    wire = Wire()
+    up = UploadTransfer(VEH, make_items(1), ack_retries=1)
+    up.start(0.0)
+    up.handle(wire.to_gcs(mavlink.MAVLink_mission_request_int_message(255, 190, 0, 0)), 0.0)
+    assert up.step is Step.WAIT_ACK
+    (again,) = up.poll(TIMEOUT_S)
+    assert again.seq == 0
+    assert up.poll(2 * TIMEOUT_S) == [] and up.result is TransferResult.TIMEOUT
+    assert up.all_items_sent and up.error.step is Step.WAIT_ACK
+    with pytest.raises(ValueError):
+        UploadTransfer(VEH, make_items(1), ack_retries=-1)
+
+
+# ------------------------------------------------------------------ against mavlink_sim's vehicle side
+
+
+def run_against_sim_vehicle(transfer, vehicle, g2v, v2g, t_max=600.0):
+    """Both sides' timers run: the GCS's deadline and the vehicle's re-request / give-up deadline."""
+    wire = Wire()
+    g2v, v2g = list(g2v), list(v2g)
+    n = {"g2v": 0, "v2g": 0}
+
+    def lost(way, seq):
+        i = n[way]
+        n[way] += 1
+        return i < len(seq) and seq[i]
+
+    def to_gcs(msgs, now):
+        out = []
+        for r in msgs:
+            if not lost("v2g", v2g):
+                out += transfer.handle(wire.to_gcs(r), now)
+        return out
+
+    now = 0.0
+    out = transfer.start(now)
+    while True:
+        while out:
+            replies = []
+            for m in out:
+                if not lost("g2v", g2v):
+                    replies += vehicle.handle(wire.to_vehicle(m), now)
+            out = to_gcs(replies, now)
+        if transfer.done:
+            return now
+        vd = vehicle.next_deadline_s()
+        now = min(transfer.deadline, vd if vd is not None else math.inf)
+        assert now < t_max
+        out = to_gcs(vehicle.poll(now), now) + transfer.poll(now)
+
+
+def _sim_fields(h):
+    return (h.seq, h.frame, h.command, h.param1, h.param2, h.param3, h.param4, h.x, h.y, h.z)
+
+
+def _our_fields(it):
+    return (it.seq, it.frame, it.command, it.param1, it.param2, it.param3, it.param4, it.x_degE7, it.y_degE7, it.z_m)
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(0, 15), g2v=st.lists(st.booleans(), max_size=120), v2g=st.lists(st.booleans(), max_size=120))
+def test_property_interoperates_with_mavlink_sim_vehicle_under_any_loss(n, g2v, v2g):
+    """Another team's vehicle-side machine, both timers live, arbitrary loss: SUCCESS means the vehicle
+    holds exactly our items; otherwise it still holds its old mission (never a mix)."""
+    from mavlink_sim.mission_protocol import VehicleMissionProtocol
+
+    veh = VehicleMissionProtocol(sysid=VEH)
+    items = make_items(n, seed=4)
+    up = UploadTransfer(VEH, items)
+    run_against_sim_vehicle(up, veh, g2v, v2g)
+    if up.result is TransferResult.SUCCESS:
+        assert [_sim_fields(h) for h in veh.items] == [_our_fields(it) for it in items]
+    else:
+        assert up.result in (TransferResult.TIMEOUT, TransferResult.VEHICLE_ERROR)
+        if up.result is TransferResult.VEHICLE_ERROR:
+            assert up.error.mav_result == mavlink.MAV_MISSION_OPERATION_CANCELLED
+        # the vehicle started empty: it holds nothing, or all of ours if only the final ACK got lost
+        assert veh.items == () or [_sim_fields(h) for h in veh.items] == [_our_fields(it) for it in items]
+    # and a download afterwards (no loss) returns what the vehicle holds
+    dl = DownloadTransfer(VEH)
+    run_against_sim_vehicle(dl, veh, [], [])
+    assert [_our_fields(it) for it in dl.items] == [_sim_fields(h) for h in veh.items]
+
+
+def test_lossless_upload_to_mavlink_sim_vehicle_needs_no_retry():
+    from mavlink_sim.mission_protocol import VehicleMissionProtocol
+
+    veh = VehicleMissionProtocol(sysid=VEH)
+    up = UploadTransfer(VEH, make_items(30))
+    assert run_against_sim_vehicle(up, veh, [], []) == 0.0
+    assert up.result is TransferResult.SUCCESS and up.total_retries == 0 and veh.uploads_accepted == 1
