@@ -98,11 +98,21 @@ def random_layout(seed: int):
         if d[np.triu_indices(3, 1)].min() >= 12:
             break
     spacing = rng.uniform(3.6, 4.6)
+    # radar density: uniform plus 1-3 random Gaussian blobs (clustered fields thread paths
+    # through dense and sparse regions)
+    blobs = [(rng.uniform([5, 5], [58, 48]), rng.uniform(4, 12), rng.uniform(1, 6)) for _ in range(rng.integers(1, 4))]
+
+    def density(p):
+        return 1.0 + sum(w * np.exp(-np.sum((p - c) ** 2) / (2 * r * r)) for c, r, w in blobs)
+
+    dmax = 1.0 + sum(w for _, _, w in blobs)
     radars: list[np.ndarray] = []
     tries = 0
     while len(radars) < 33 and tries < 20000:
         tries += 1
         p = np.array([rng.uniform(1, 59), rng.uniform(1, 49)])
+        if rng.uniform(0, dmax) > density(p):
+            continue
         if np.hypot(*(bases - p).T).min() < 4.5 or np.hypot(*(target - p)) < 4.0:
             continue
         if radars and np.hypot(*(np.asarray(radars) - p).T).min() < spacing:
