@@ -17,6 +17,8 @@ codec (``ardupilotmega.MAVLink(None, srcSystem=255, srcComponent=190)``, ``msg.p
 - MAVLink 2 signing (optional): with ``signing_key`` (32 bytes; :func:`signing_key_from_passphrase`
   derives one the way MAVProxy does) every outgoing packet is signed and unsigned or wrongly
   signed packets are rejected and counted.  The key is never logged or shown in ``repr``.
+  Signature timestamps are tracked per (link id, system, component) across all peer addresses,
+  so a packet replayed from another address is rejected too.
 - Every accepted packet in and every packet out is appended to the .tlog (:mod:`gcs.tlog`).
   Rejected datagrams are counted, not logged: raw garbage would break .tlog readers.
 - A GCS HEARTBEAT (MAV_TYPE_GCS) goes to every known peer and target once per second, so
@@ -158,6 +160,7 @@ class MavlinkLink:
         self._tlog_arg = tlog
         self.tlog: TlogWriter | None = None
         self._own_tlog = False
+        self._stream_timestamps: dict = {}  # signing replay protection, shared by every peer's parser
         self._encoder = self._make_codec()
         self._parsers: dict[tuple[int, tuple], mavlink.MAVLink] = {}
         self._protocols: list[_Protocol] = []
@@ -183,6 +186,7 @@ class MavlinkLink:
             mav.signing.link_id = 0
             mav.signing.timestamp = int((time.time() - _SIGNING_EPOCH_S) * 100_000)
             mav.signing.allow_unsigned_callback = lambda _mav, _msgid: False
+            mav.signing.stream_timestamps = self._stream_timestamps
         return mav
 
     async def open(self) -> "MavlinkLink":

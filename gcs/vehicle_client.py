@@ -356,8 +356,9 @@ class GcsClient:
             raise VehicleNotFound(f"no HEARTBEAT from system {sysid}")
         return self.telemetry.state(sysid).component_id
 
-    def send(self, sysid: int | None, msg) -> None:
-        self.link.send(msg, sysid)
+    def send(self, msg, sysid: int | None = None) -> int:
+        """Send any pymavlink message to ``sysid`` (None: everyone); datagrams sent."""
+        return self.link.send(msg, sysid)
 
     # ------------------------------------------------------------------ mission
 

@@ -264,3 +264,25 @@ def test_tlog_replays_with_pymavlink(tmp_path):
         ("HEARTBEAT", 1), ("MISSION_ITEM_REACHED", 1), ("MISSION_COUNT", 255), ("MISSION_ITEM_INT", 255)]
     assert msgs[2].count == 4 and msgs[3].x == 450000000
     assert all(abs(m._timestamp - t0 / 1e6) < 30 for m in msgs)
+
+
+def test_signed_packet_replayed_from_another_address_is_rejected():
+    async def main():
+        got = []
+        async with MavlinkLink(listen="udpin:127.0.0.1:0", signing_key=KEY, heartbeat_period_s=None) as link:
+            link.add_handler(lambda m, now: got.append(m))
+            dest = link.local_address
+            good, attacker = Peer(1, KEY), Peer(66)
+            try:
+                pkt = good.packet(heartbeat())
+                good.send_raw(dest, pkt)
+                await settle(lambda: len(got) == 1)
+                attacker.send_raw(dest, pkt)  # the same signed bytes, another source address
+                good.send_raw(dest, pkt)  # and again from the original address
+                await settle(lambda: link.stats.datagrams_in == 3)
+                assert len(got) == 1 and link.stats.bad_signature_rejected == 2
+            finally:
+                good.close()
+                attacker.close()
+
+    asyncio.run(main())
