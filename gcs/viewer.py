@@ -731,8 +731,8 @@ class MissionViewer:
 
     def _build_gui(self) -> None:
         gui = self._server.gui
-        gui.configure_theme(control_layout="fixed", control_width="large", show_share_button=False,
-                            brand_color=(31, 119, 180))
+        gui.configure_theme(control_width="large", show_share_button=False, brand_color=(31, 119, 180))
+        gui.main_panel.dock_right()  # the panel never covers the scene
         g = self._gui
         with gui.add_folder("Mission", order=0):
             g["status"] = gui.add_markdown("**Mission time** – · waiting for the GCS")

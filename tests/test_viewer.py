@@ -1,0 +1,544 @@
+"""Tests of gcs.viewer / gcs.viewer_geometry (SPEC 8): geometry against independent
+computations, input validation, rate limiting, port release, and the live view in a real
+headless Chromium (scene nodes on the server and in the page, a non-blank screenshot,
+GUI controls reaching the callbacks, layer toggles, live updates)."""
+
+from __future__ import annotations
+
+import math
+import queue
+import socket
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+import shapely
+from scipy.spatial import Voronoi
+from scipy.spatial.transform import Rotation
+
+from browser import open_browser
+from gcs import viewer_geometry as geo
+from gcs.viewer import MissionViewer
+from planner.scenario import load_scenario
+
+SC = load_scenario("thesis")
+IDS = [v.id for v in SC.vehicles]
+RADAR_RANGE_KM = 3.0
+PATH_KM = {  # synthetic plans: base -> a dog-leg waypoint -> target
+    v.id: np.array([v.base, 0.5 * (v.base + SC.target_km) + np.array([0.0, 6.0 * (i - 1)]), SC.target_km])
+    for i, v in enumerate(SC.vehicles)
+}
+
+
+def _region() -> np.ndarray:
+    if SC.surveillance is not None:
+        return np.asarray(SC.surveillance.polygon_km, dtype=float)
+    return np.array([[0.0, 60.0], [60.0, 60.0], [60.0, 70.0], [0.0, 70.0]])
+
+
+def _voronoi_km() -> np.ndarray:
+    """Finite Voronoi ridges of the radar sites clipped to the area (independent of planner)."""
+    vor = Voronoi(SC.radars_km)
+    area = shapely.Polygon(SC.area_km)
+    out = []
+    for ridge in vor.ridge_vertices:
+        if -1 in ridge:
+            continue
+        clipped = shapely.LineString(vor.vertices[ridge]).intersection(area)
+        if clipped.geom_type == "LineString" and not clipped.is_empty:
+            out.append(np.asarray(clipped.coords)[:2])
+    return np.array(out)
+
+
+def _lanes_km() -> dict[int, np.ndarray]:
+    """Boustrophedon lanes in equal strips of the region, 2 km apart."""
+    r = _region()
+    lo, hi = r.min(axis=0), r.max(axis=0)
+    w = (hi[0] - lo[0]) / len(IDS)
+    lanes = {}
+    for i, vid in enumerate(IDS):
+        pts = []
+        for j, y in enumerate(np.arange(lo[1] + 1.0, hi[1], 2.0)):
+            xs = [lo[0] + i * w + 0.5, lo[0] + (i + 1) * w - 0.5]
+            pts += [[xs[j % 2], y], [xs[1 - j % 2], y]]
+        lanes[vid] = np.array(pts)
+    return lanes
+
+
+def _feed(viewer: MissionViewer) -> None:
+    viewer.set_scene(
+        area_km=SC.area_km, radars_km=SC.radars_km, radar_range_km=RADAR_RANGE_KM,
+        target_km=SC.target_km, bases_km={v.id: v.base for v in SC.vehicles},
+        region_km=_region(), voronoi_segments_km=_voronoi_km(), vehicle_ids=IDS,
+        altitudes_m={v.id: v.altitude_m for v in SC.vehicles})
+    viewer.set_paths(PATH_KM)
+    viewer.set_paths({v.id: [np.array([v.base, SC.target_km])] for v in SC.vehicles}, kind="candidate")
+    viewer.set_lanes(_lanes_km())
+    for step in range(5):
+        viewer.update_vehicles({v.id: _state_along(v.id, 0.05 * step) for v in SC.vehicles})
+        time.sleep(0.03)
+    viewer.set_status(mission_time_s=123.4, speedup=100.0, paused=False, team=IDS, eta_s=507.1,
+                      vehicles=[dict(id=i, speed_mps=126.0, cost=0.5072, v_min_mps=89.0, v_max_mps=220.0,
+                                     state="en route") for i in IDS])
+    viewer.log_event(0.0, "healthy plan: team 1, 2, 3, ETA 507.1 s")
+    viewer.log_event(100.0, "UAV 1 actuator fault k = 0.545: re-plan")
+    th = np.linspace(290.0, 520.0, 231)
+    c1 = 0.5 + ((th - 450.0) / 200.0) ** 2
+    c1[(th > 423.5) & (th < 483.4)] = np.nan
+    viewer.set_coordination_plot({1: (th, c1), 2: (th, 0.8 + ((th - 400.0) / 300.0) ** 2), 3: (th, 0.6 + 0 * th)},
+                                 window_s=[(290.4, 423.5), (483.4, 507.1)], eta_s=507.1)
+    alphas = np.round(np.arange(0.1, 1.0, 0.1), 1)
+    viewer.set_surveillance_plot(alphas, {"all": 20.0 + 5.0 * alphas, "healthy": 18.0 + 9.0 * alphas})
+    assert viewer.flush(10.0)
+
+
+def _state_along(vid: int, f: float) -> dict:
+    p = PATH_KM[vid]
+    d = p[1] - p[0]
+    pos = p[0] + f * d
+    return dict(x_km=float(pos[0]), y_km=float(pos[1]), alt_m=SC.vehicle(vid).altitude_m,
+                heading_rad=float(math.atan2(d[1], d[0])), speed_mps=126.0)
+
+
+# =========================================================================== pure geometry
+
+
+def test_circle_segments_lie_on_their_circles():
+    rng = np.random.default_rng(7)
+    c = rng.uniform(0, 50, (5, 2))
+    r = rng.uniform(0.5, 4.0, 5)
+    seg = geo.circle_segments(c, r, z_km=0.25, n=40)
+    assert seg.shape == (5 * 40, 2, 3)
+    blocks = seg.reshape(5, 40, 2, 3)
+    for i in range(5):
+        ends = blocks[i].reshape(-1, 3)
+        np.testing.assert_allclose(np.hypot(*(ends[:, :2] - c[i]).T), r[i], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ends[:, 2], 0.25)
+        # consecutive segments join and the ring closes
+        np.testing.assert_allclose(blocks[i, 1:, 0], blocks[i, :-1, 1], atol=1e-12)
+        np.testing.assert_allclose(blocks[i, 0, 0], blocks[i, -1, 1], atol=1e-12)
+        # perimeter of the inscribed 40-gon: 2 n r sin(pi / n)
+        per = np.linalg.norm(blocks[i, :, 1] - blocks[i, :, 0], axis=1).sum()
+        assert per == pytest.approx(2 * 40 * r[i] * math.sin(math.pi / 40), rel=1e-12)
+    with pytest.raises(ValueError, match="radii"):
+        geo.circle_segments(c, r[:3])
+    with pytest.raises(ValueError, match="positive"):
+        geo.circle_segments(c, -1.0)
+
+
+def test_polyline_and_polygon_segments():
+    p = np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 10.0]])
+    s = geo.polyline_segments(p, z_km=1.0)
+    assert s.shape == (2, 2, 3)
+    assert np.linalg.norm(s[:, 1] - s[:, 0], axis=1).sum() == pytest.approx(11.0)
+    ring = geo.polygon_segments(np.array([[0, 0], [4, 0], [4, 3], [0, 0]]))  # closed input
+    assert ring.shape == (3, 2, 3)
+    assert np.linalg.norm(ring[:, 1] - ring[:, 0], axis=1).sum() == pytest.approx(12.0)
+    with pytest.raises(ValueError, match=r"\(P, 2\)"):
+        geo.polyline_segments(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="at least 2"):
+        geo.polyline_segments(np.zeros((1, 2)))
+    with pytest.raises(ValueError, match="finite"):
+        geo.polyline_segments(np.array([[0, 0], [np.nan, 1]]))
+
+
+def test_polygon_mesh_covers_a_concave_polygon_exactly():
+    ell = np.array([[0, 0], [6, 0], [6, 2], [2, 2], [2, 5], [0, 5]], dtype=float)
+    v, f = geo.polygon_mesh(ell, z_km=0.1)
+    tri = v[f][:, :, :2]
+    cross = (tri[:, 1, 0] - tri[:, 0, 0]) * (tri[:, 2, 1] - tri[:, 0, 1]) - \
+            (tri[:, 1, 1] - tri[:, 0, 1]) * (tri[:, 2, 0] - tri[:, 0, 0])
+    x, y = ell[:, 0], ell[:, 1]
+    shoelace = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    assert 0.5 * np.abs(cross).sum() == pytest.approx(shoelace) == pytest.approx(18.0)
+    poly = shapely.Polygon(ell)
+    assert all(poly.contains(shapely.Point(c)) for c in tri.mean(axis=1))  # no triangle in the notch
+    np.testing.assert_allclose(v[:, 2], 0.1)
+
+
+@pytest.mark.parametrize("psi", [0.0, 0.3, math.pi / 2, 2.5, -1.2, math.pi])
+def test_heading_quaternion_turns_plus_x_onto_the_heading(psi):
+    w, x, y, z = geo.heading_wxyz(psi)
+    fwd = Rotation.from_quat([x, y, z, w]).apply([1.0, 0.0, 0.0])  # scipy is (x, y, z, w)
+    np.testing.assert_allclose(fwd, [math.cos(psi), math.sin(psi), 0.0], atol=1e-12)
+
+
+def test_dart_points_along_plus_x_and_mast_stands_up():
+    v, f = geo.dart_mesh(2.0)
+    nose = v[np.argmax(v[:, 0])]
+    assert nose[1] == 0.0 and nose[0] > 0
+    assert f.max() < len(v) and f.shape[1] == 3
+    mv, mf = geo.mast_mesh(1.0, 0.2)
+    assert mv[:, 2].min() == 0.0 and mv[:, 2].max() == 1.0
+
+
+def test_scene_frame_camera_sees_every_point():
+    pts = np.vstack([SC.area_km, _region(), SC.radars_km, SC.target_km[None]])
+    fr = geo.scene_frame(pts)
+    cam = np.array(fr.camera_position_km)
+    look = np.array(fr.camera_look_at_km)
+    fwd = (look - cam) / np.linalg.norm(look - cam)
+    right = np.cross(fwd, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, fwd)
+    half = 0.5 * fr.camera_fov_rad
+    for p in np.column_stack([pts, np.zeros(len(pts))]):
+        d = p - cam
+        depth = d @ fwd
+        assert depth > 0
+        # vertical and (aspect >= 1, so at least as wide as) horizontal half-angles
+        assert abs(math.atan2(d @ up, depth)) < half
+        assert abs(math.atan2(d @ right, depth)) < half
+    assert fr.grid_step_km == 10.0  # 70 km box -> 10 km cells
+
+
+@pytest.mark.parametrize("span,step", [(60.0, 10.0), (70.0, 10.0), (7.0, 1.0), (3000.0, 500.0), (0.8, 0.1), (0.9, 0.2)])
+def test_nice_step(span, step):  # smallest 1-2-5 step >= span / 8
+    assert geo.nice_step(span) == pytest.approx(step)
+
+
+def test_split_intervals_follows_nan_gaps():
+    t = np.arange(10.0)
+    c = np.array([1, 2, np.nan, np.nan, 5, 6, 7, np.nan, 9, np.nan])
+    runs = geo.split_intervals(t, c)
+    assert [list(r[0]) for r in runs] == [[0, 1], [4, 5, 6], [8]]
+    with pytest.raises(ValueError, match="increasing"):
+        geo.split_intervals(t[::-1], c)
+
+
+def test_coordination_plot_series_are_contiguous_and_exact():
+    th = np.linspace(100.0, 200.0, 101)
+    c1 = (th - 150.0) ** 2 / 1e3
+    c1[40:60] = np.nan  # a gap in UAV 1's arrival set
+    c2 = 0.3 + 0 * th[:50]
+    window = [(110.0, 139.0), (160.0, 149.0 + 0.5)]  # second is invalid (a > b)
+    with pytest.raises(ValueError, match="window"):
+        geo.coordination_plot_data({1: (th, c1), 2: (th[:50], c2)}, window_s=window, eta_s=139.0)
+    pdata = geo.coordination_plot_data({1: (th, c1), 2: (th[:50], c2)}, window_s=[(110.0, 139.0)], eta_s=125.5)
+    x = pdata.columns[0]
+    assert np.all(np.diff(x) > 0)
+    assert pdata.labels[:3] == ("UAV 1", "UAV 1 (2)", "UAV 2")
+    lo, hi = pdata.y_range
+    for col in pdata.columns[1:]:
+        finite = np.flatnonzero(np.isfinite(col))
+        assert finite.size >= 2 and np.all(np.diff(finite) == 1)  # one run, NaN only outside
+    # the curves pass through every input sample exactly
+    for ser, (t, c) in zip(pdata.columns[1:4], [(th[:40], c1[:40]), (th[60:], c1[60:]), (th[:50], c2)]):
+        idx = np.searchsorted(x, t)
+        np.testing.assert_allclose(ser[idx], c, rtol=0, atol=1e-12)
+        assert np.all(lo < c) and np.all(c < hi)
+    # window bracket: top at both edges, low in between, nothing outside [a, b + eps]
+    win = pdata.columns[4]
+    fin = x[np.isfinite(win)]
+    assert fin[0] == 110.0 and fin[-1] == pytest.approx(139.0, abs=1e-3)
+    assert win[np.searchsorted(x, 110.0)] == hi and win[np.flatnonzero(np.isfinite(win))[-1]] == hi
+    assert np.nanmin(win) < lo + 0.05 * (hi - lo)
+    # ETA marker: exactly two samples, at the ETA, spanning the y range
+    eta = pdata.columns[5]
+    k = np.flatnonzero(np.isfinite(eta))
+    assert len(k) == 2 and x[k[0]] == 125.5 and x[k[1]] == pytest.approx(125.5, abs=1e-3)
+    assert sorted(eta[k]) == [lo, hi]
+
+
+def test_surveillance_plot_data_validates_shapes():
+    a = np.round(np.arange(0.1, 1.0, 0.1), 1)
+    pdata = geo.surveillance_plot_data(a, {"all": a * 2, "healthy": a * 3})
+    assert pdata.labels == ("all", "healthy") and len(pdata.columns) == 3
+    assert pdata.y_range[0] < 0.2 and pdata.y_range[1] > 2.7
+    with pytest.raises(ValueError, match="expected shape"):
+        geo.surveillance_plot_data(a, {"all": a[:5]})
+    with pytest.raises(ValueError, match="increasing"):
+        geo.surveillance_plot_data(a[::-1], {"all": a})
+
+
+# =========================================================================== viewer, no browser
+
+
+def test_viewer_rejects_bad_input_in_the_callers_thread():
+    v = MissionViewer(port=0)  # never started: validation needs no server
+    good = dict(area_km=SC.area_km, radars_km=SC.radars_km, radar_range_km=3.0, target_km=SC.target_km,
+                bases_km={1: [0, 0]}, vehicle_ids=[1])
+    with pytest.raises(ValueError, match="area_km"):
+        v.set_scene(**{**good, "area_km": np.zeros((4, 3))})
+    with pytest.raises(ValueError, match="radar_range_km"):
+        v.set_scene(**{**good, "radar_range_km": np.ones(2)})
+    with pytest.raises(ValueError, match="target_km"):
+        v.set_scene(**{**good, "target_km": [1, 2, 3]})
+    with pytest.raises(ValueError, match="unique"):
+        v.set_scene(**{**good, "vehicle_ids": [1, 1]})
+    with pytest.raises(ValueError, match="voronoi"):
+        v.set_scene(**{**good, "voronoi_segments_km": np.zeros((3, 2))})
+    with pytest.raises(ValueError, match="kind"):
+        v.set_paths({1: PATH_KM[1]}, kind="best")
+    with pytest.raises(ValueError, match="at least 2"):
+        v.set_paths({1: np.zeros((1, 2))})
+    with pytest.raises(ValueError, match="heading_rad"):
+        v.update_vehicles({1: dict(x_km=0.0, y_km=0.0, alt_m=1000.0)})
+    with pytest.raises(ValueError, match="finite"):
+        v.update_vehicles({1: dict(x_km=math.nan, y_km=0.0, alt_m=1000.0, heading_rad=0.0)})
+    with pytest.raises(ValueError, match="port"):
+        MissionViewer(port=70000)
+
+
+def test_update_vehicles_is_cheap_and_rate_limited():
+    rate = 5.0
+    with MissionViewer(port=0, max_rate_hz=rate, trail_rate_hz=rate) as v:
+        v.set_scene(area_km=SC.area_km, radars_km=SC.radars_km, radar_range_km=3.0, target_km=SC.target_km,
+                    bases_km={1: SC.vehicle(1).base}, vehicle_ids=[1])
+        assert v.flush(10.0)
+        t0 = time.monotonic()
+        n = 0
+        while time.monotonic() - t0 < 0.8:  # the "MAVLink loop": thousands of calls
+            v.update_vehicles({1: dict(x_km=1.0 + 0.001 * n, y_km=5.0, alt_m=1000.0, heading_rad=0.0)})
+            n += 1
+        elapsed = time.monotonic() - t0
+        assert v.flush(10.0)
+        trail = v.server.scene.get_handle_by_name("/vehicles/1/trail")
+        drawn = len(trail.points) + 1  # segments + 1 = trail points, one per applied update
+        assert n > 1000
+        assert 2 <= drawn <= rate * elapsed + 3, (n, drawn, elapsed)
+        marker = v.server.scene.get_handle_by_name("/vehicles/1/marker")
+        assert marker.position[0] == pytest.approx(1.0 + 0.001 * (n - 1), abs=1e-6)  # latest wins
+
+
+def _port_accepts(port: int) -> bool:
+    with socket.socket() as s:
+        s.settimeout(0.5)
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+def test_stop_frees_the_port_and_the_viewer_binds_loopback():
+    v = MissionViewer(port=0).start()
+    port = v.port
+    try:
+        assert v.url == f"http://127.0.0.1:{port}"
+        with urllib.request.urlopen(v.url, timeout=10) as r:
+            assert r.status == 200 and b"<html" in r.read(2000).lower()
+    finally:
+        v.stop()
+    assert not _port_accepts(port)
+    # the port is really free: a new viewer gets exactly it (viser would move on if busy)
+    v2 = MissionViewer(port=port).start()
+    try:
+        assert v2.port == port
+    finally:
+        v2.stop()
+    assert not _port_accepts(port)
+
+
+# =========================================================================== headless Chromium
+
+
+EXPECTED_NODES = [
+    "/area/outline", "/radars/sites", "/radars/ranges", "/voronoi", "/target", "/region/fill",
+    *[f"/bases/{i}" for i in IDS],
+    *[f"/vehicles/{i}/{leaf}" for i in IDS for leaf in ("path", "candidates", "lanes", "marker", "trail")],
+]
+
+
+@pytest.fixture(scope="module")
+def live():
+    calls: queue.Queue = queue.Queue()
+    holder: dict = {}
+
+    def on_fault(vid, k):  # what the GCS does: re-plan and log it
+        calls.put(("fault", vid, k))
+        holder["viewer"].log_event(130.0, f"re-plan after UAV {vid} fault k = {k:.3f}")
+
+    viewer = MissionViewer(port=0, on_fault=on_fault, on_speedup=lambda x: calls.put(("speedup", x)),
+                           on_pause=lambda p: calls.put(("pause", p)))
+    holder["viewer"] = viewer
+    viewer.start()
+    browser = None
+    try:
+        _feed(viewer)
+        browser = open_browser(width=1400, height=900)
+        browser.open(viewer.url)
+        browser.wait_for_viser(EXPECTED_NODES, timeout_s=60)
+        browser.wait_js("return document.body.innerText.includes('507.1')", timeout_s=30)
+        browser.dismiss_notifications()
+        yield viewer, browser, calls
+    finally:
+        if browser is not None:
+            browser.close()
+        viewer.stop()
+
+
+def _drain(calls: queue.Queue, timeout_s: float = 15.0):
+    return calls.get(timeout=timeout_s)
+
+
+def _by_label(browser, label: str):
+    from selenium.webdriver.common.by import By
+
+    lab = browser.driver.find_element(By.XPATH, f"//label[normalize-space(.)='{label}']")
+    return browser.driver.find_element(By.ID, lab.get_attribute("for"))
+
+
+def _button(browser, text: str):
+    from selenium.webdriver.common.by import By
+
+    return browser.driver.find_element(By.XPATH, f"//button[normalize-space(.)='{text}']")
+
+
+def test_browser_scene_holds_the_expected_objects(live):
+    viewer, browser, _ = live
+    names = set(viewer.node_names())
+    for n in EXPECTED_NODES:
+        assert n in names
+        assert viewer.server.scene.get_handle_by_name(n) is not None, n  # viser's own registry
+    # drawn geometry equals the data fed in
+    ranges = viewer.server.scene.get_handle_by_name("/radars/ranges").points
+    R = len(SC.radars_km)
+    assert ranges.shape == (R * 72, 2, 3)
+    ends = ranges.reshape(R, -1, 3)[:, :, :2]
+    np.testing.assert_allclose(np.hypot(*(ends - SC.radars_km[:, None, :]).transpose(2, 0, 1)),
+                               RADAR_RANGE_KM, atol=1e-4)
+    for vid, p in PATH_KM.items():
+        seg = viewer.server.scene.get_handle_by_name(f"/vehicles/{vid}/path").points
+        np.testing.assert_allclose(seg[:, 0, :2], p[:-1], atol=1e-4)
+        np.testing.assert_allclose(seg[:, 1, :2], p[1:], atol=1e-4)
+        np.testing.assert_allclose(seg[:, :, 2], SC.vehicle(vid).altitude_m / 1000 + 0.05, atol=1e-4)
+    # the page's own scene tree (the client side) holds them; candidates hidden by default
+    state = browser.js(
+        "const s = window.__viserSceneTree.getState(); const o = {};"
+        "for (const k in s) o[k] = s[k].effectiveVisibility; return o;")
+    for n in EXPECTED_NODES:
+        assert n in state, n
+    assert state["/vehicles/1/path"] is True and state["/vehicles/1/candidates"] is False
+    assert browser.js("return window.__viserTestpoints.rendererInfo.render.triangles") > 1000
+
+
+def _canvas(browser, *, settle_timeout_s: float = 8.0) -> np.ndarray:
+    """The 3-D view once it has settled (viser renders at a lower pixel ratio for a moment
+    after a change): two consecutive captures 0.3 s apart agree."""
+    x, y, w, h = browser.canvas_rect()
+    prev = None
+    deadline = time.monotonic() + settle_timeout_s
+    while True:
+        view = browser.screenshot()[y : y + h, x : x + w]
+        if prev is not None and (np.abs(view.astype(int) - prev).max(axis=2) > 40).sum() < 30:
+            return view
+        if time.monotonic() > deadline:
+            return view
+        prev = view.astype(int)
+        time.sleep(0.3)
+
+
+def _bluish(view: np.ndarray) -> int:
+    """UAV 1's colour family (VEHICLE_COLOURS[0] is blue; the renderer's colour management
+    shifts exact RGB values, so match the hue, not the triple)."""
+    r, g, b = (view[..., i].astype(int) for i in range(3))
+    return int(((b > r + 80) & (b > g + 30)).sum())
+
+
+def _reddish(view: np.ndarray) -> int:
+    """Radar masts, exposure circles and the target (red with g ~ b; excludes orange UAV 2)."""
+    r, g, b = (view[..., i].astype(int) for i in range(3))
+    return int(((r > g + 60) & (r > b + 60) & (np.abs(g - b) < 25)).sum())
+
+
+def test_browser_screenshot_is_not_blank_and_shows_paths_and_radars(live):
+    viewer, browser, _ = live
+    view = _canvas(browser)
+    assert view.shape[0] > 300 and view.shape[1] > 500
+    assert view.astype(float).mean(axis=2).std() > 8.0  # not a blank canvas
+    assert _bluish(view) > 300
+    assert _reddish(view) > 1000
+
+
+def test_browser_panel_shows_status_table_and_events(live):
+    _, browser, _ = live
+    text = browser.js("return document.body.innerText")
+    assert "Mission time" in text and "123.4 s" in text and "100×" in text
+    assert "team ETA" in text and "507.1 s" in text
+    assert "0.5072" in text and "89–220" in text
+    assert "UAV 1 actuator fault k = 0.545: re-plan" in text
+    assert browser.js("return Object.keys(window.__viserTestpoints.uplots || {}).length") == 2
+
+
+def test_browser_marker_follows_live_updates(live):
+    viewer, browser, _ = live
+    viewer.update_vehicles({2: dict(x_km=30.0, y_km=20.0, alt_m=1500.0, heading_rad=1.0)})
+    assert viewer.flush(10.0)
+    pos = browser.wait_js(
+        "const o = window.__viserMutable.nodeRefFromName['/vehicles/2/marker'];"
+        "return o && Math.abs(o.position.x - 30) < 1e-3 ? [o.position.x, o.position.y, o.position.z,"
+        " o.quaternion.w, o.quaternion.z] : null;", timeout_s=15)
+    np.testing.assert_allclose(pos, [30.0, 20.0, 1.5, math.cos(0.5), math.sin(0.5)], atol=1e-4)
+
+
+def test_browser_fault_speedup_and_pause_controls_reach_the_callbacks(live):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
+    viewer, browser, calls = live
+    vehicle = _by_label(browser, "Fault: vehicle")
+    vehicle.click()
+    option = browser.driver.find_element(By.XPATH, "//*[@role='option' and normalize-space(.)='2']")
+    option.click()
+    k = _by_label(browser, "Fault: k")
+    k.send_keys(Keys.CONTROL, "a")
+    k.send_keys("0.545")
+    browser.wait_js("return arguments[0].value === '0.545'", k, timeout_s=5)
+    time.sleep(0.3)  # let the typed value reach the server before the click
+    _button(browser, "Inject fault").click()
+    kind, vid, kk = _drain(calls)
+    assert (kind, vid) == ("fault", 2) and kk == pytest.approx(0.545, abs=1e-9)
+    browser.wait_js("return document.body.innerText.includes('re-plan after UAV 2 fault k = 0.545')",
+                    timeout_s=15)
+
+    _button(browser, "1000×").click()
+    assert _drain(calls) == ("speedup", 1000.0)
+    _button(browser, "Pause").click()
+    assert _drain(calls) == ("pause", True)
+    browser.wait_js("return [...document.querySelectorAll('button')].some(b => b.innerText.trim() === 'Resume')",
+                    timeout_s=10)
+    _button(browser, "Resume").click()
+    assert _drain(calls) == ("pause", False)
+    assert calls.empty()
+
+
+def test_browser_layer_toggle_hides_planned_paths(live):
+    viewer, browser, _ = live
+
+    def wait_visible(flag: bool) -> None:
+        browser.wait_js("const s = window.__viserSceneTree.getState();"
+                        "return s['/vehicles/1/path'].effectiveVisibility === arguments[0];", flag, timeout_s=15)
+
+    before = _canvas(browser)
+    box = _by_label(browser, "Planned paths")
+    box.click()
+    wait_visible(False)
+    assert all(viewer.server.scene.get_handle_by_name(f"/vehicles/{i}/path").visible is False for i in IDS)
+    assert viewer.server.scene.get_handle_by_name("/vehicles/1/lanes").visible is True  # other layers stay
+    hidden = _canvas(browser)
+    box.click()
+    wait_visible(True)
+    restored = _canvas(browser)
+    changed = np.abs(hidden.astype(int) - before.astype(int)).max(axis=2) > 40
+    back = np.abs(restored.astype(int) - before.astype(int)).max(axis=2) > 40
+    assert changed.sum() > 1000, changed.sum()  # three 4 px paths disappeared ...
+    assert _bluish(hidden) < _bluish(before) - 300  # ... among them UAV 1's blue one
+    assert back.sum() < 0.1 * changed.sum(), (back.sum(), changed.sum())  # ... and came back
+
+
+def test_stop_with_a_browser_connected_frees_the_port():
+    viewer = MissionViewer(port=0).start()
+    port = viewer.port
+    browser = open_browser(width=800, height=600)
+    try:
+        viewer.set_scene(area_km=SC.area_km, radars_km=SC.radars_km, radar_range_km=3.0,
+                         target_km=SC.target_km, bases_km={}, vehicle_ids=[])
+        browser.open(viewer.url)
+        browser.wait_for_viser(["/radars/sites"], timeout_s=60)
+        viewer.stop()
+        assert not _port_accepts(port)
+        with socket.socket() as s:  # a new server (SO_REUSEADDR, as any server sets) can bind
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            s.bind(("127.0.0.1", port))
+            s.listen()
+    finally:
+        browser.close()
+        viewer.stop()
