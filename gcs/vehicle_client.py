@@ -319,7 +319,9 @@ class GcsClient:
         return self.telemetry.state(sysid, self.clock())
 
     async def wait_for_vehicles(self, sysids: Iterable[int] | int, *, timeout_s: float = 10.0) -> list[int]:
-        """Wait until these system ids (or this many vehicles) have sent a HEARTBEAT."""
+        """Wait until these system ids (or this many vehicles) have sent a HEARTBEAT; all seen so far."""
+        if not isinstance(sysids, int):
+            sysids = sorted(set(sysids))
         deadline = self.clock() + timeout_s
         while True:
             have = self.telemetry.sysids
