@@ -85,7 +85,12 @@ def to_toml(d: dict, comment: str = "") -> str:
     return "\n".join(out) + "\n"
 
 
-def random_layout(seed: int):
+def random_layout(seed: int, structured: bool = True):
+    """A seeded layout.  ``structured``: UAV1 in the north-west with a sparse northern
+    corridor, UAV2 in the west, UAV3 in the south-west behind a denser southern field, the
+    target on the east side (the decisions need UAV3's last leg more exposed than UAV1's)."""
+    if structured:
+        return _structured_layout(seed)
     rng = np.random.default_rng(seed)
     target = np.array([rng.uniform(50, 57), rng.uniform(12, 38)])
     while True:
@@ -109,6 +114,46 @@ def random_layout(seed: int):
     radars: list[np.ndarray] = []
     tries = 0
     while len(radars) < 33 and tries < 20000:
+        tries += 1
+        p = np.array([rng.uniform(1, 59), rng.uniform(1, 49)])
+        if rng.uniform(0, dmax) > density(p):
+            continue
+        if np.hypot(*(bases - p).T).min() < 4.5 or np.hypot(*(target - p)) < 4.0:
+            continue
+        if radars and np.hypot(*(np.asarray(radars) - p).T).min() < spacing:
+            continue
+        radars.append(p)
+    if len(radars) < 33:
+        return None
+    return np.round(np.asarray(radars), 3), bases.round(2), target.round(2)
+
+
+def _structured_layout(seed: int):
+    rng = np.random.default_rng(seed)
+    target = np.array([rng.uniform(50, 57), rng.uniform(18, 32)])
+    for _ in range(1000):
+        bases = np.array([
+            [rng.uniform(2, 10), rng.uniform(36, 48)],
+            [rng.uniform(2, 10), rng.uniform(12, 30)],
+            [rng.uniform(8, 26), rng.uniform(2, 12)],
+        ])
+        d = np.hypot(*(bases[:, None] - bases[None]).T)
+        if d[np.triu_indices(3, 1)].min() >= 12:
+            break
+    spacing = rng.uniform(3.6, 4.4)
+    y_dense = rng.uniform(6, 22)
+    w_dense = rng.uniform(1.5, 6)
+    north = rng.uniform(0.05, 0.5)
+    y_north = rng.uniform(34, 42)
+
+    def density(p):
+        dd = 1.0 + w_dense * np.exp(-((p[1] - y_dense) ** 2) / (2 * 7.0**2))
+        return dd * (north if p[1] > y_north else 1.0)
+
+    dmax = 1.0 + w_dense
+    radars: list[np.ndarray] = []
+    tries = 0
+    while len(radars) < 33 and tries < 40000:
         tries += 1
         p = np.array([rng.uniform(1, 59), rng.uniform(1, 49)])
         if rng.uniform(0, dmax) > density(p):
