@@ -23,8 +23,7 @@ reached.
 
 Frames: each vehicle's local east/north frame (m) is centred on its home: (e, n) of
 pymap3d.geodetic2enu for points at the home altitude, with an exact inverse (see
-:meth:`Simulator._enu_to_geodetic`). Mission item positions are converted once per
-accepted upload.
+:mod:`mavlink_sim.geo`). Mission item positions are converted once per accepted upload.
 """
 
 from __future__ import annotations
@@ -37,13 +36,13 @@ import time
 from typing import Iterable, Sequence
 
 import numpy as np
-import pymap3d
 
+from mavlink_sim import geo
 from mavlink_sim.clock import SimClock
 from mavlink_sim.config import ScheduledFault, VehicleConfig
 from mavlink_sim.endpoint import LinkCounters, UdpEndpoint
 from mavlink_sim.kinematics import Fleet
-from mavlink_sim.mission_protocol import GLOBAL_FRAMES, MissionItem
+from mavlink_sim.mission_protocol import GLOBAL_FRAMES, MissionItem, UploadState
 from mavlink_sim.vehicle import NavMode, SimVehicle
 
 __all__ = ["Simulator"]
@@ -137,6 +136,7 @@ class Simulator:
             self.fleet.set_loiter(i, 0.0, 0.0, v.params["WP_LOITER_RAD"])
         self._by_sysid = {c.sysid: i for i, c in enumerate(configs)}
         self._next_fault_s: float | None = None
+        self._telemetry_due_s = 0.0  # wall time of the earliest due telemetry message
         self._wake_r, self._wake_w = socket.socketpair()
         self._wake_r.setblocking(False)
         self._wake_w.setblocking(False)
@@ -311,25 +311,14 @@ class Simulator:
             v.apply_fault(kind, value, self.t_s, v._state_now(), time.monotonic())
 
     # ================================================================ geodesy
-    def _enu_to_geodetic(self, e, n, lat0, lon0, h0):
-        """Inverse of the horizontal part of geodetic2enu at the home altitude.
-
-        The local frame is (e, n) of the point ON the home-altitude ellipsoid surface; with
-        u = 0 a point 100 km away would sit ~800 m above it and map back ~10 m off. u is
-        found by one correction of the spherical drop -(e^2 + n^2) / 2R (error < 1 mm).
-        """
-        u = -(e * e + n * n) / (2.0 * 6_371_008.8)
-        _, _, h = pymap3d.enu2geodetic(e, n, u, lat0, lon0, h0)
-        lat, lon, _ = pymap3d.enu2geodetic(e, n, u - (h - h0), lat0, lon0, h0)
-        return lat, lon
-
     def _geodetic_all(self):
-        lat, lon = self._enu_to_geodetic(self.fleet.x, self.fleet.y, self._lat0, self._lon0, self._h0)
+        lat, lon = geo.enu_to_geodetic(self.fleet.x, self.fleet.y, self._lat0, self._lon0, self._h0)
         return np.asarray(lat, dtype=float), np.asarray(lon, dtype=float)
 
     def local_to_geodetic(self, i: int, x_m: float, y_m: float) -> tuple[float, float]:
-        lat, lon = self._enu_to_geodetic(x_m, y_m, self._lat0[i], self._lon0[i], self._h0[i])
-        return float(lat), float(lon)
+        """(lat, lon) in degrees of point (x_m, y_m) of vehicle i's frame."""
+        return geo.enu_to_geodetic_scalar(float(x_m), float(y_m), float(self._lat0[i]),
+                                          float(self._lon0[i]), float(self._h0[i]))
 
     def items_to_local(self, i: int, items: Sequence[MissionItem]) -> np.ndarray:
         """(n, 2) east/north (m) of each item in vehicle i's frame; NaN where not positioned
@@ -339,7 +328,7 @@ class Simulator:
         if idx:
             lat = np.array([items[k].x for k in idx]) * 1e-7
             lon = np.array([items[k].y for k in idx]) * 1e-7
-            e, n, _ = pymap3d.geodetic2enu(lat, lon, self._h0[i], self._lat0[i], self._lon0[i], self._h0[i])
+            e, n = geo.geodetic_to_enu(lat, lon, self._lat0[i], self._lon0[i], self._h0[i])
             out[idx, 0] = e
             out[idx, 1] = n
         return out
@@ -422,23 +411,24 @@ class Simulator:
 
     # ================================================================ I/O loop
     def _send_telemetry(self, now_wall: float) -> None:
-        due = [(v, v.due_streams(now_wall)) for v in self.vehicles]
-        if not any(ids for _, ids in due):
+        if now_wall < self._telemetry_due_s:
             return
-        lat, lon = self._geodetic_all()
-        for v, ids in due:
-            if ids:
-                v.send_streams(ids, now_wall, float(lat[v.i]), float(lon[v.i]))
+        due = [(v, v.due_streams(now_wall)) for v in self.vehicles]
+        if any(ids for _, ids in due):
+            lat, lon = self._geodetic_all()
+            for v, ids in due:
+                if ids:
+                    v.send_streams(ids, now_wall, float(lat[v.i]), float(lon[v.i]))
+        ds = [d for d in (v.next_stream_due() for v in self.vehicles) if d is not None]
+        self._telemetry_due_s = min(ds) if ds else now_wall + 0.25
 
     def _next_wakeup(self, now_wall: float) -> float:
-        ds = [now_wall + 0.25]
+        ds = [now_wall + 0.25, self._telemetry_due_s]
         for v in self.vehicles:
-            d = v.next_stream_due()
-            if d is not None:
-                ds.append(d)
-            d = v.mission.next_deadline_s()
-            if d is not None:
-                ds.append(d)
+            if v.mission.state is not UploadState.IDLE:
+                d = v.mission.next_deadline_s()
+                if d is not None:
+                    ds.append(d)
         if not self.lockstep and self.clock.speedup > 0:
             ds.append(now_wall + _TICK_S)
         return max(min(ds) - now_wall, 0.0)

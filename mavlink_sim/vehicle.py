@@ -544,6 +544,7 @@ class SimVehicle:
             elif msg.req_message_rate > 0:
                 self.intervals[mid] = 1.0 / min(float(msg.req_message_rate), _MAX_RATE_HZ)
                 self.next_due.pop(mid, None)
+        self.sim._telemetry_due_s = 0.0
 
     # ---------------------------------------------------------------- parameters
     def _on_param_request_list(self, msg, addr, now_wall):
@@ -626,6 +627,7 @@ class SimVehicle:
             else:
                 self.intervals[mid] = max(us * 1e-6, 1.0 / _MAX_RATE_HZ)
             self.next_due.pop(mid, None)
+            self.sim._telemetry_due_s = 0.0
             return R.MAV_RESULT_ACCEPTED, []
         if cmd == R.MAV_CMD_GET_MESSAGE_INTERVAL:
             mid = int(p[0])
