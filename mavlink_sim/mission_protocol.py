@@ -9,7 +9,8 @@ Implements https://mavlink.io/en/services/mission.html for a vehicle:
   ``timeout_s`` (1500 ms) without progress the upload is abandoned with
   MAV_MISSION_OPERATION_CANCELLED. A count the vehicle cannot hold gets
   MAV_MISSION_NO_SPACE; an item with an unsupported command, frame or coordinate gets
-  the matching error ACK and ends the upload. The mission in force is replaced only
+  the matching error ACK and ends the upload. A repeat of the last item after the end (the
+  ACK was lost) gets the ACK again. The mission in force is replaced only
   after the last item of an upload has been received and validated ("accepted"), so
   nothing a peer sends can corrupt it;
 - download: MISSION_REQUEST_LIST -> MISSION_COUNT; MISSION_REQUEST_INT -> MISSION_ITEM_INT,
@@ -183,6 +184,7 @@ class VehicleMissionProtocol:
         self._last_request_s = 0.0
         self._last_progress_s = 0.0
         self._retries = 0
+        self._last_done: tuple[tuple[int, int], int, int] | None = None  # (partner, count, result)
         self.uploads_accepted = 0
         self.uploads_failed = 0
         self.items_dropped = 0
@@ -203,6 +205,7 @@ class VehicleMissionProtocol:
 
     def _finish(self, result: int) -> list:
         to = self.partner
+        self._last_done = (to, self._count, result) if self._count else None
         self.state = UploadState.IDLE
         self.partner = None
         self._buffer = []
@@ -265,6 +268,7 @@ class VehicleMissionProtocol:
         self.partner = src
         self._buffer = []
         if msg.count == 0:
+            self._count = 0
             self.state = UploadState.RECEIVING
             self.replace(())
             return self._finish(mavlink.MAV_MISSION_ACCEPTED)
@@ -275,6 +279,11 @@ class VehicleMissionProtocol:
         return [self._request(now_s)]
 
     def _on_item(self, msg, src, mtype, now_s) -> list:
+        if (self.state is UploadState.IDLE and self._last_done is not None and mtype == _MISSION
+                and src == self._last_done[0] and msg.seq == self._last_done[1] - 1):
+            # the GCS repeats the last item: our MISSION_ACK was lost, send it again
+            self.items_dropped += 1
+            return [self._ack(src, self._last_done[2])]
         if self.state is not UploadState.RECEIVING or src != self.partner or mtype != _MISSION:
             self.items_dropped += 1
             return []

@@ -348,19 +348,14 @@ class Simulator:
                 v.apply_fault(f.kind, f.value, self.t_s, v._state_now(), now_wall)
         self.faults_changed()
 
-    def _step_once(self, h: float, now_wall: float) -> None:
+    def _step_once(self, t_end: float, now_wall: float) -> None:
         f = self.fleet
         x0, y0, v0, psi0 = f.x, f.y, f.v, f.psi  # step() replaces these arrays, never mutates them
         t0 = self.t_s
+        h = t_end - t0
         res = f.step(h)
         self._steps += 1
-        # keep full steps on the exact grid n * dt (no accumulated rounding), so that
-        # advance(a) + advance(b) steps exactly like advance(a + b)
-        k = round(t0 / self.dt_s)
-        if h == self.dt_s and abs(t0 - k * self.dt_s) <= 1e-9:
-            self.t_s = (k + 1) * self.dt_s
-        else:
-            self.t_s = t0 + h
+        self.t_s = t_end
         if res is not None:
             reached, frac = res
             order = sorted(np.flatnonzero(reached), key=lambda i: frac[i])
@@ -376,21 +371,23 @@ class Simulator:
 
     def _advance_to(self, target_s: float, now_wall: float, *, budget_s: float | None = None,
                     exact_end: bool) -> None:
-        """Step on the dt grid up to target_s (exact_end: also the final partial step).
-        Scheduled faults get a step boundary at their exact instant."""
+        """Step up to target_s on the absolute grid k * dt_s (exact_end: also a final
+        partial step to target_s). A scheduled fault splits its grid interval at the fault's
+        instant; the next step completes the interval, so the grid never shifts and
+        advance(a) + advance(b) steps exactly like advance(a + b) when a is on the grid."""
         t_start = time.monotonic()
-        while True:
-            remaining = target_s - self.t_s
-            if remaining <= 1e-9:
-                break
-            h = self.dt_s
-            if remaining < h - 1e-9:
+        if self._next_fault_s is not None and self._next_fault_s <= self.t_s + 1e-9:
+            self._fire_due_faults(now_wall)  # e.g. a fault at mission time 0
+        dt = self.dt_s
+        while target_s - self.t_s > 1e-9:
+            end = (math.floor(self.t_s / dt + 1e-9) + 1) * dt
+            if target_s < end - 1e-9:
                 if not exact_end:
                     break
-                h = remaining
-            if self._next_fault_s is not None and self.t_s < self._next_fault_s < self.t_s + h - 1e-12:
-                h = self._next_fault_s - self.t_s
-            self._step_once(h, now_wall)
+                end = target_s
+            if self._next_fault_s is not None and self.t_s + 1e-9 < self._next_fault_s < end - 1e-9:
+                end = self._next_fault_s
+            self._step_once(end, now_wall)
             if budget_s is not None and time.monotonic() - t_start > budget_s:
                 self.clock.rebase(self.t_s)  # cannot keep up: drop the backlog
                 break

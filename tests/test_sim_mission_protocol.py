@@ -165,6 +165,17 @@ def test_legacy_mission_item_is_accepted_and_downloads_both_ways():
     assert ack(bad) == M.MAV_MISSION_INVALID_SEQUENCE
 
 
+def test_repeated_last_item_after_completion_gets_the_ack_again():
+    p = VehicleMissionProtocol(sysid=1)
+    items = [item(0, 1.0), item(1, 2.0)]
+    assert upload(p, items) == M.MAV_MISSION_ACCEPTED
+    gen = p.generation
+    assert ack(p.handle(items[1], 0.5)) == M.MAV_MISSION_ACCEPTED  # our ACK was lost
+    assert p.generation == gen  # nothing re-installed
+    assert p.handle(items[0], 0.6) == []  # any other stray item: ignored
+    assert p.handle(item(1, src=(254, 1)), 0.6) == []  # not from the uploader
+
+
 def test_second_gcs_is_denied_while_an_upload_is_in_progress():
     p = VehicleMissionProtocol(sysid=1)
     requested(p.handle(count(2), 0.0))

@@ -166,7 +166,7 @@ def test_protocol_errors_and_garbage_leave_the_mission_in_force(client):
 
 
 def test_actuator_fault_k_0545_at_150_mps_slows_to_120_and_reports(client):
-    fault = ScheduledFault(sysid=1, t_s=20.0, kind="actuator", value=0.545)
+    fault = ScheduledFault(sysid=1, t_s=20.03, kind="actuator", value=0.545)  # between two steps
     with make_sim(client, [cfg()], lockstep=True, faults=[fault]) as sim:
         addr = ("127.0.0.1", sim.port(1))
         client.wait_type("HEARTBEAT", 1)
@@ -181,8 +181,8 @@ def test_actuator_fault_k_0545_at_150_mps_slows_to_120_and_reports(client):
         assert not any(m.get_type() == "STATUSTEXT" for m, _, _ in client.inbox)
         assert sim.speeds_mps()[0] == pytest.approx(150.0)
         client.inbox.clear()
-        sim.advance(3.1)  # fault at mission time 20 s, then 3 s of deceleration
-        assert sim.speeds_mps()[0] == pytest.approx(150.0 - 5.0 * 3.0, abs=1e-6)  # accel limit
+        sim.advance(3.1)  # fault at mission time 20.03 s, then 2.97 s of deceleration
+        assert sim.speeds_mps()[0] == pytest.approx(150.0 - 5.0 * 2.97, abs=1e-6)  # accel limit
         sim.advance(10.0)
         assert sim.speeds_mps()[0] == pytest.approx(0.545 * 220.0)  # 119.9 m/s
         client.pump(0.2)
@@ -199,8 +199,8 @@ def test_actuator_fault_k_0545_at_150_mps_slows_to_120_and_reports(client):
         assert not sys_status.onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
         assert sys_status.onboard_control_sensors_present & M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
         assert (st.get_type(), gp.get_type()) == ("SYSTEM_TIME", "GLOBAL_POSITION_INT")
-        # stamped at the fault's simulated instant: mission start + 20 s
-        assert st.time_boot_ms / 1000.0 - t_start == pytest.approx(20.0, abs=1e-3)
+        # stamped at the fault's simulated instant: mission start + 20.03 s
+        assert st.time_boot_ms / 1000.0 - t_start == pytest.approx(20.03, abs=1e-3)
         assert gp.time_boot_ms == st.time_boot_ms
         assert math.hypot(gp.vx, gp.vy) / 100.0 == pytest.approx(150.0, abs=0.01)
         assert sim.limits(1)["v_max_mps"] == pytest.approx(119.9)
@@ -241,7 +241,7 @@ def test_faults_by_parameter_set_and_commanded_speed_clamp(client):
 def test_lockstep_runs_are_bit_for_bit_repeatable():
     def run(chunks):
         configs = [cfg(1), cfg(2, lat=45.05, lon=-75.1, cruise_mps=100.0), cfg(3, lat=44.9, initial_heading_deg=200.0)]
-        faults = [ScheduledFault(1, 37.3, "actuator", 0.6), ScheduledFault(3, 12.0, "sensor", 0.5)]
+        faults = [ScheduledFault(1, 37.33, "actuator", 0.6), ScheduledFault(3, 12.07, "sensor", 0.5)]
         sim = Simulator(configs, gcs_address=None, lockstep=True, faults=faults)
         try:
             for s in (1, 2, 3):
@@ -256,6 +256,7 @@ def test_lockstep_runs_are_bit_for_bit_repeatable():
                 assert sim.start_mission(s)
             for c in chunks:
                 sim.advance(c)
+            assert sim.limits(1)["k"] == 0.6 and sim.limits(3)["sensor_mul"] == 0.5
             return sim.positions_enu_m(), sim.speeds_mps(), [sim.reached(s) for s in (1, 2, 3)]
         finally:
             sim.stop()
@@ -385,3 +386,86 @@ def test_bad_construction_is_rejected_with_what_was_expected():
         cfg(v_min_mps=300.0)
     with pytest.raises(ValueError, match="dt_s"):
         Simulator([cfg(1)], gcs_address=None, dt_s=0.0)
+
+
+class LossyRelay:
+    """UDP relay between the client and one vehicle dropping a fraction of datagrams each way."""
+
+    def __init__(self, client_addr, loss: float, seed: int):
+        import socket
+        import threading
+        self.vside = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.vside.bind(("127.0.0.1", 0))
+        self.cside = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.cside.bind(("127.0.0.1", 0))
+        for s in (self.vside, self.cside):
+            s.settimeout(0.05)
+        self.client_addr = client_addr
+        self.vehicle_addr = None
+        self.loss = loss
+        self.rng = random.Random(seed)
+        self.dropped = 0
+        self._stop = threading.Event()
+        self.threads = [threading.Thread(target=self._pump, args=(self.vside, True), daemon=True),
+                        threading.Thread(target=self._pump, args=(self.cside, False), daemon=True)]
+        for t in self.threads:
+            t.start()
+
+    def _pump(self, sock, from_vehicle):
+        import socket
+        while not self._stop.is_set():
+            try:
+                data, addr = sock.recvfrom(65535)
+            except (socket.timeout, OSError):
+                continue
+            if from_vehicle:
+                self.vehicle_addr = addr
+            if self.rng.random() < self.loss:
+                self.dropped += 1
+                continue
+            if from_vehicle:
+                self.cside.sendto(data, self.client_addr)
+            elif self.vehicle_addr is not None:
+                self.vside.sendto(data, self.vehicle_addr)
+
+    def close(self):
+        self._stop.set()
+        for t in self.threads:
+            t.join()
+        self.vside.close()
+        self.cside.close()
+
+
+def test_upload_completes_through_a_lossy_link_thanks_to_rerequests(client):
+    relay = LossyRelay(client.address, loss=0.2, seed=11)
+    try:
+        with Simulator([cfg()], gcs_address=relay.vside.getsockname(), lockstep=True) as sim:
+            to = relay.cside.getsockname()
+            client.wait_type("HEARTBEAT", 1, timeout_s=10.0)
+            items = [waypoint(i, 45.0 + 0.001 * i, -75.0) for i in range(40)]
+            for it in items:
+                it.target_system, it.target_component = 1, 1
+            count = M.MAVLink_mission_count_message(1, 1, len(items), 0)
+            last, result = count, None
+            client.send(last, to)
+            end = time.monotonic() + 90.0
+            while result != M.MAV_MISSION_ACCEPTED and time.monotonic() < end:
+                try:  # the GCS side repeats its last message after 0.6 s of silence
+                    m = client.wait(lambda m: m.get_srcSystem() == 1 and m.get_type() in (
+                        "MISSION_REQUEST_INT", "MISSION_ACK"), 0.6)
+                except AssertionError:
+                    client.send(last, to)
+                    continue
+                if m.get_type() == "MISSION_ACK":
+                    result = m.type
+                    if result != M.MAV_MISSION_ACCEPTED:  # cancelled after 1.5 s: start over
+                        last = count
+                        client.send(last, to)
+                    continue
+                last = items[m.seq]
+                client.send(last, to)
+            assert result == M.MAV_MISSION_ACCEPTED
+            assert [(it.seq, it.x, it.y) for it in sim.mission_items(1)] == [(m.seq, m.x, m.y) for m in items]
+            assert sim.vehicle(1).mission.rerequests > 0 and relay.dropped > 10
+    finally:
+        relay.close()
