@@ -341,6 +341,36 @@ def evaluate(lay, methods=("exact",)) -> tuple[float, dict]:
     return total, detail
 
 
+def evaluate_robust(lay, n: int = 4, methods=("exact",)) -> tuple[float, dict]:
+    """Mean score over the nominal rollout and ``n`` fixed perturbed ones (deterministic)."""
+    radars, bases, target = lay
+    total = 0.0
+    worst: dict[str, float] = {}
+    count = 0
+    for multi in (False, True):
+        d = layout_dict("x", radars, bases, target, FAULTS_MULTI if multi else FAULTS)
+        s = parse_scenario(d)
+        for method in methods:
+            try:
+                planner = RendezvousPlanner(s, method=method)
+            except ValueError as exc:
+                return -100.0, {"error": str(exc)}
+            for k in range(n + 1):
+                if k == 0:
+                    plans = rollout(s, planner=planner)
+                else:
+                    rng = np.random.default_rng(1000 + k)
+                    plans = rollout(s, planner=planner, rng=rng, start_jitter_km=1.0, replan_jitter_km=1.0,
+                                    fault_jitter_s=5.0, replan_delay_s=float(rng.uniform(0, 3)))
+                ms = margins(plans, multi)
+                total += score_of(ms, multi)
+                count += 1
+                for name, v in ms:
+                    key = ("M" if multi else "S") + ":" + name
+                    worst[key] = min(worst.get(key, np.inf), round(v, 2))
+    return total / count * 2, worst
+
+
 def mutate(lay, rng):
     radars, bases, target = (a.copy() for a in lay)
     r = rng.random()
@@ -358,14 +388,18 @@ def mutate(lay, rng):
     return radars.round(3), bases.round(2), target.round(2)
 
 
-def climb(lay, iters: int, seed: int, methods=("exact",), log=print):
+def climb(lay, iters: int, seed: int, methods=("exact",), log=print, robust_n: int = 0):
     rng = np.random.default_rng(seed)
-    best, detail = evaluate(lay, methods)
+
+    def ev(x):
+        return evaluate_robust(x, robust_n, methods) if robust_n else evaluate(x, methods)
+
+    best, detail = ev(lay)
     for it in range(iters):
         cand = mutate(lay, rng)
         if not valid(cand):
             continue
-        sc, det = evaluate(cand, methods)
+        sc, det = ev(cand)
         if sc >= best:
             if sc > best:
                 log(f"  iter {it}: score {sc:.3f}")
