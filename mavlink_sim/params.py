@@ -17,6 +17,9 @@ SIM_ENGINE_MUL     1      rw   actuator effectiveness k in (0, 1] (ArduPilot SIT
 SIM_SENSOR_MUL     1      rw   sensor-range multiplier m > 0; setting it injects a sensor fault
 SIM_SPEEDUP        1      rw   simulation speed-up, shared by all vehicles of a simulator;
                                0 pauses (ArduPilot SITL)
+SIM_RATE_HZ        Hz     rw   control/integration rate 1 / dt_s, shared by all vehicles of a
+                               simulator (ArduPilot SITL's name); lower it (e.g. 4) for
+                               speed-ups of 500x and more
 SIM_VMAX_NOM       m/s    ro   nominal v_max (k = 1)
 SIM_SENSOR_NOM     m      ro   nominal sensor range (m = 1)
 SIM_TURN_RATE      deg/s  ro   turn-rate limit |u1| (eq. 3.6)
@@ -58,6 +61,7 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("SIM_ENGINE_MUL", "", True, 0.0, 1.0, True),
     ParamSpec("SIM_SENSOR_MUL", "", True, 0.0, 100.0, True),
     ParamSpec("SIM_SPEEDUP", "", True, 0.0, 1e6),
+    ParamSpec("SIM_RATE_HZ", "Hz", True, 1.0, 100.0),
     ParamSpec("SIM_VMAX_NOM", "m/s", False),
     ParamSpec("SIM_SENSOR_NOM", "m", False),
     ParamSpec("SIM_TURN_RATE", "deg/s", False),

@@ -17,7 +17,9 @@ SYSTEM_TIME (time_boot_ms = the event's instant) and GLOBAL_POSITION_INT stamped
 instant. A GCS therefore learns arrival times to a few ms at any speed-up.
 
 Speed-up: ``speedup`` at construction, :meth:`set_speedup`, or PARAM_SET of SIM_SPEEDUP
-on any vehicle (shared by all vehicles; 0 pauses). If the stepper cannot keep up, the
+on any vehicle (shared by all vehicles; 0 pauses). The step: ``dt_s``, :meth:`set_dt` or
+SIM_RATE_HZ (= 1 / dt_s, shared); 0.1 s costs ~35 us per step for 3 vehicles, so use
+0.2-0.25 s (SIM_RATE_HZ 4-5) at 500-1000x. If the stepper cannot keep up, the
 backlog is dropped rather than chased and :meth:`achieved_speedup` reports what was
 reached.
 
@@ -291,6 +293,16 @@ class Simulator:
             for v in self.vehicles:
                 v.params.store("SIM_SPEEDUP", self.clock.speedup)
         self._wake()
+
+    def set_dt(self, dt_s: float) -> None:
+        """Change the control/integration step (simulated s, 0 < dt_s <= 1); also the
+        SIM_RATE_HZ parameter (= 1 / dt_s) of every vehicle. Steps stay on the grid k * dt_s."""
+        if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and 0 < dt_s <= 1.0):
+            raise ValueError(f"dt_s: expected 0 < dt_s <= 1 s, got {dt_s!r}")
+        with self._lock:
+            self.dt_s = float(dt_s)
+            for v in self.vehicles:
+                v.params.store("SIM_RATE_HZ", 1.0 / self.dt_s)
 
     def load_mission(self, sysid: int, items: Sequence[MissionItem]) -> None:
         """Install a mission directly (as if uploaded and accepted)."""

@@ -131,6 +131,7 @@ class SimVehicle:
             "SIM_ENGINE_MUL": 1.0,
             "SIM_SENSOR_MUL": 1.0,
             "SIM_SPEEDUP": sim.clock.speedup,
+            "SIM_RATE_HZ": 1.0 / sim.dt_s,
             "SIM_VMAX_NOM": cfg.v_max_mps,
             "SIM_SENSOR_NOM": cfg.sensor_range_m,
             "SIM_TURN_RATE": cfg.turn_rate_max_dps,
@@ -573,6 +574,9 @@ class SimVehicle:
             self.apply_fault("sensor", value, self.sim.t_s, self._state_now(), now_wall, addr)
         elif name == "SIM_SPEEDUP":
             self.sim.set_speedup(value)  # updates every vehicle's table
+            self._reply([self.params.value_msg(name)], addr)
+        elif name == "SIM_RATE_HZ":
+            self.sim.set_dt(1.0 / value)  # updates every vehicle's table
             self._reply([self.params.value_msg(name)], addr)
         else:
             self.params.store(name, value)

@@ -291,6 +291,11 @@ def test_speedup_pause_and_wall_rate_telemetry(client):
         stamps = {m.time_boot_ms for m, _, _ in client.inbox if m.get_type() == "GLOBAL_POSITION_INT"}
         assert len(stamps) == 1  # time stands still for both vehicles
         assert sim.vehicle(2).params["SIM_SPEEDUP"] == 0.0
+        # the step rate too (SIM_RATE_HZ = 1 / dt_s, shared)
+        client.send(M.MAVLink_param_set_message(2, 1, b"SIM_RATE_HZ", 4.0, M.MAV_PARAM_TYPE_REAL32),
+                    ("127.0.0.1", sim.port(2)))
+        client.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SIM_RATE_HZ")
+        assert sim.dt_s == 0.25 and sim.vehicle(1).params["SIM_RATE_HZ"] == 4.0
         sim.set_speedup(1000.0)
         sim.achieved_speedup(reset=True)
         time.sleep(1.5)
