@@ -43,6 +43,7 @@ from typing import Any, Callable
 
 import numpy as np
 import shapely
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs import mission_items as mi
 from gcs.report import MissionRecord
@@ -50,9 +51,10 @@ from gcs.telemetry import LimitsChanged, LinkLost, LinkRegained, MissionItemReac
 from gcs.vehicle_client import GcsClient
 from planner.rendezvous import RendezvousPlan, RendezvousPlanner, VehicleState
 from planner.scenario import Scenario
+from planner.lanes import fixed_wing_route
 from planner.surveillance import SurveyVehicle, choose_team
 
-__all__ = ["Phase", "ExecutiveConfig", "FlightExecutive", "speed_command", "remaining_path_km",
+__all__ = ["Phase", "ExecutiveConfig", "FlightExecutive", "speed_command", "remaining_path_km", "extend_passes",
            "VehicleClock", "ExecutiveError"]
 
 log = logging.getLogger(__name__)
@@ -86,6 +88,10 @@ class ExecutiveConfig:
     survey: bool = True  # fly the surveillance phase after the strike
     region_loiter_radius_m: float = 600.0
     track_period_s: float = 1.0  # simulated seconds between recorded track points
+    lane_lead_in_km: float = 0.5  # each lane pass is flown from at least this far before to this far
+    # after its strip (and at least one turn radius), so the vehicle is on the pass line inside it
+    turn_rate_dps: float = 18.0  # assumed vehicle turn rate, for turn radius R = v / rate of the lane route
+    max_mission_items: int = 1000
 
 
 # --------------------------------------------------------------------------- pure helpers
@@ -108,6 +114,26 @@ def speed_command(remaining_km: float, time_left_s: float, v_min_mps: float, v_m
         return float(v_max_mps)
     v = 1000.0 * remaining_km / time_left_s
     return float(min(max(v, v_min_mps), v_max_mps))
+
+
+def extend_passes(waypoints_km, lead_km: float) -> np.ndarray:
+    """Lengthen every pass (waypoints 2i -> 2i+1 of a boustrophedon route) by ``lead_km`` at both ends.
+
+    The turn between passes then happens outside the surveyed strip: the vehicle is back on
+    the pass line (lead-in) before its sensor footprint enters the region.
+    """
+    w = np.array(waypoints_km, dtype=float)
+    if w.ndim != 2 or w.shape[1] != 2 or len(w) % 2:
+        raise ValueError(f"expected an even number of (2,) pass end points, got shape {w.shape}")
+    if lead_km <= 0 or len(w) == 0:
+        return w
+    a, b = w[0::2], w[1::2]
+    d = b - a
+    n = np.hypot(d[:, 0], d[:, 1])
+    u = np.divide(d, n[:, None], out=np.zeros_like(d), where=n[:, None] > 0)
+    w[0::2] = a - lead_km * u
+    w[1::2] = b + lead_km * u
+    return w
 
 
 class VehicleClock:
@@ -165,6 +191,7 @@ class _Vehicle:
     v_max_mps: float = 0.0
     sensor_m: float = 0.0
     track: list = field(default_factory=list)
+    want_t0: bool = False  # the next SYSTEM_TIME is the answer stamped at the mission start
 
 
 class FlightExecutive:
@@ -212,8 +239,13 @@ class FlightExecutive:
         if v is None:
             return
         tb = getattr(msg, "time_boot_ms", None)
-        if tb is not None and msg.get_type() in ("SYSTEM_TIME", "GLOBAL_POSITION_INT", "ATTITUDE"):
+        kind = msg.get_type()
+        if tb is not None and kind in ("SYSTEM_TIME", "GLOBAL_POSITION_INT", "ATTITUDE"):
             v.clock.add(now, tb / 1000.0)
+            if kind == "SYSTEM_TIME" and v.want_t0:
+                v.want_t0 = False
+                if v.t0_boot_s is None:
+                    v.t0_boot_s = tb / 1000.0
 
     def mission_time(self, v: _Vehicle, boot_s: float | None = None) -> float | None:
         if v.t0_boot_s is None:
@@ -250,6 +282,8 @@ class FlightExecutive:
             v.v_max_mps = float(lim.v_max_mps)
         if lim.sensor_range_m is not None:
             v.sensor_m = float(lim.sensor_range_m)
+        # an actuator so degraded that k * v_max < v_min still flies at v_min (the vehicle clamps)
+        v.v_max_mps = max(v.v_max_mps, v.v_min_mps)
 
     # ------------------------------------------------------------------ run
 
@@ -390,15 +424,28 @@ class FlightExecutive:
         return reports
 
     async def _start(self, v: _Vehicle) -> None:
-        """MAV_CMD_MISSION_START; the mission clock's zero is the vehicle's clock between the
-        command's sending and its ACK (the vehicle starts in between)."""
+        """MAV_CMD_MISSION_START. The mission clock's zero is the vehicle's SYSTEM_TIME asked for
+        (MAV_CMD_REQUEST_MESSAGE) right behind the start command, so the vehicle stamps it at the
+        instant it started; a vehicle that does not answer gets the clock estimate between the
+        command's sending and its ACK."""
         sent = self.clock()
-        await self.client.start_mission(v.sysid)
+        start = asyncio.ensure_future(self.client.start_mission(v.sysid))
+        await asyncio.sleep(0)  # the start command goes out first
+        v.want_t0 = True
+        self.client.send(mavlink.MAVLink_command_long_message(
+            v.sysid, 1, mavlink.MAV_CMD_REQUEST_MESSAGE, 0, mavlink.MAVLINK_MSG_ID_SYSTEM_TIME, 0, 0, 0, 0, 0, 0),
+            v.sysid)
+        await start
         acked = self.clock()
-        if v.t0_boot_s is None:
+        deadline = acked + 0.5
+        while v.want_t0 and self.clock() < deadline:
+            await asyncio.sleep(0.005)
+        if v.want_t0:  # no answer: estimate
+            v.want_t0 = False
             b0, b1 = v.clock.now(sent), v.clock.now(acked)
-            v.t0_boot_s = None if b0 is None else 0.5 * (b0 + b1)
-            self.record.start_uncertainty_s = max(self.record.start_uncertainty_s, 0.5 * (b1 - b0))
+            if b0 is not None and v.t0_boot_s is None:
+                v.t0_boot_s = 0.5 * (b0 + b1)
+                self.record.start_uncertainty_s = max(self.record.start_uncertainty_s, 0.5 * (b1 - b0))
 
     def _region_mission(self, v: _Vehicle):
         region = self.scenario.surveillance.polygon if self.scenario.surveillance is not None else None
@@ -614,7 +661,12 @@ class FlightExecutive:
         missions = {}
         for vs in chosen.vehicles:
             v = self.vehicles[vs.id]
-            items = mi.surveillance_mission(vs.waypoints_km, origin=self.scenario.origin, altitude_m=v.altitude_m,
+            r_km = vs.v_mps / math.radians(self.config.turn_rate_dps) / 1000.0
+            n_pass = len(vs.waypoints_km) // 2
+            arcs = next((k for k in (4, 2, 0) if (k + 2) * n_pass + 2 <= self.config.max_mission_items), 0)
+            route = fixed_wing_route(vs.waypoints_km, turn_radius_km=r_km,
+                                     lead_km=max(self.config.lane_lead_in_km, 2 * r_km), arc_points=arcs)
+            items = mi.surveillance_mission(route, origin=self.scenario.origin, altitude_m=v.altitude_m,
                                             airspeed_mps=vs.v_mps,
                                             loiter_radius_m=self.config.region_loiter_radius_m)
             missions[v.sysid] = items

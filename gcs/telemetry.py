@@ -184,6 +184,9 @@ TelemetryEvent = (VehicleDiscovered | LinkLost | LinkRegained | ParamChanged | L
                   | MissionItemReached | MissionProgress | StatusText)
 
 _STAMPED = (ParamChanged, LimitsChanged, MissionItemReached, StatusText)
+#: messages a vehicle may send inside one event group, before the SYSTEM_TIME that stamps it
+#: (mavlink_sim reports a fault as PARAM_VALUEs, STATUSTEXT and the SYS_STATUS with its health bits)
+_EVENT_GROUP = ("MISSION_ITEM_REACHED", "PARAM_VALUE", "STATUSTEXT", "SYS_STATUS")
 
 
 @dataclass
@@ -343,7 +346,7 @@ class TelemetryStore:
         events: list = []
         handler = self._handlers.get(kind)
         if r.pending and kind not in ("SYSTEM_TIME", "GLOBAL_POSITION_INT") and not (
-                kind in ("MISSION_ITEM_REACHED", "PARAM_VALUE", "STATUSTEXT") and r.pending_time is None):
+                kind in _EVENT_GROUP and r.pending_time is None):
             events += self._flush(r)
         if handler is not None:
             events += handler(r, msg, now) or []
