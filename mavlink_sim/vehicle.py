@@ -27,7 +27,8 @@ time_boot_ms is that instant and a GLOBAL_POSITION_INT stamped at that instant.
 Commands (COMMAND_LONG and COMMAND_INT, answered with COMMAND_ACK): MISSION_START
 (param1 > 0: first item, else the current item; a complete mission restarts at 0),
 DO_SET_MISSION_CURRENT (param1 seq), DO_CHANGE_SPEED, NAV_RETURN_TO_LAUNCH,
-DO_SET_MODE (custom modes above, or base mode AUTO), SET_MESSAGE_INTERVAL,
+DO_SET_MODE and SET_MODE (custom modes above, PX4's AUTO.MISSION / AUTO.LOITER / AUTO.RTL
+encoding, or base mode flag AUTO), SET_MESSAGE_INTERVAL,
 GET_MESSAGE_INTERVAL, REQUEST_MESSAGE, REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION;
 anything else -> MAV_RESULT_UNSUPPORTED.
 """
@@ -91,6 +92,9 @@ _DATA_STREAMS = {  # REQUEST_DATA_STREAM id -> messages it governs
     S.MAV_DATA_STREAM_EXTRA3: (SYSTEM_TIME,),
 }
 _MAX_RATE_HZ = 50.0
+# PX4 custom modes (main mode << 16 | sub mode << 24), as MAVSDK sends them: AUTO.MISSION,
+# AUTO.LOITER, AUTO.RTL
+_PX4_MODES = {(4, 4): NavMode.AUTO, (4, 3): NavMode.LOITER, (4, 5): NavMode.RTL}
 _LEG_WP, _LEG_LOITER, _LEG_RTL, _LEG_HOLD = "wp", "loiter", "rtl", "hold"
 
 
@@ -430,10 +434,12 @@ class SimVehicle:
 
     def set_mode(self, base_mode: int, custom_mode: int, now_wall: float) -> bool:
         if base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-            try:
-                mode = NavMode(int(custom_mode))
-            except ValueError:
-                return False
+            mode = _PX4_MODES.get(((custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF))
+            if mode is None:
+                try:
+                    mode = NavMode(int(custom_mode))
+                except ValueError:
+                    return False
         elif base_mode & mavlink.MAV_MODE_FLAG_AUTO_ENABLED:
             mode = NavMode.AUTO
         else:

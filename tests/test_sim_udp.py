@@ -474,3 +474,26 @@ def test_upload_completes_through_a_lossy_link_thanks_to_rerequests(client):
             assert sim.vehicle(1).mission.rerequests > 0 and relay.dropped > 10
     finally:
         relay.close()
+
+
+def test_set_mode_auto_starts_mission_time_and_px4_rtl_encoding(client):
+    with make_sim(client, [cfg()], lockstep=True) as sim:
+        addr = ("127.0.0.1", sim.port(1))
+        client.wait_type("HEARTBEAT", 1)
+        assert client.upload(addr, 1, [waypoint(0, 45.2, -75.0)]) == M.MAV_MISSION_ACCEPTED
+        sim.advance(10.0)
+        custom = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        assert client.command(addr, 1, M.MAV_CMD_DO_SET_MODE, custom, 1.0) == M.MAV_RESULT_ACCEPTED
+        sim.advance(4.0)
+        assert sim.mission_time_s(1) == pytest.approx(4.0)
+        client.drain()
+        hb = client.wait_type("HEARTBEAT", 1)
+        assert hb.custom_mode == 1 and hb.base_mode & M.MAV_MODE_FLAG_AUTO_ENABLED
+        px4_rtl = float((4 << 16) | (5 << 24))
+        assert client.command(addr, 1, M.MAV_CMD_DO_SET_MODE, custom, px4_rtl) == M.MAV_RESULT_ACCEPTED
+        assert sim.nav_mode(1) == 3
+        assert client.command(addr, 1, M.MAV_CMD_DO_SET_MODE, custom, 77.0) == M.MAV_RESULT_DENIED
+        # the mission clock is not reset by a later start
+        sim.advance(6.0)
+        assert client.command(addr, 1, M.MAV_CMD_MISSION_START) == M.MAV_RESULT_ACCEPTED
+        assert sim.mission_time_s(1) == pytest.approx(10.0)
