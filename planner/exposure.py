@@ -41,41 +41,51 @@ _SERIES_COEF = np.array([(-1) ** k * (k + 1) / (2 * k + 3) for k in range(_SERIE
 
 def _antiderivative(x: np.ndarray, r: np.ndarray) -> np.ndarray:
     """F(x) = int_0^x (t^2 + r^2)^-2 dt for x >= 0, r > 0 (no cancellation: positive terms)."""
-    return x / (2.0 * r**2 * (x**2 + r**2)) + np.arctan2(x, r) / (2.0 * r**3)
+    r2 = r * r
+    return x / (2.0 * r2 * (x * x + r2)) + np.arctan2(x, r) / (2.0 * r2 * r)
 
 
 def _tail(x: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Q(x) = int_x^inf (t^2 + r^2)^-2 dt for x > 0, r >= 0 (series for r << x)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = r / x
-        t2 = t * t
-        series = np.polynomial.polynomial.polyval(t2, _SERIES_COEF) / x**3
-        direct = (np.arctan(t) - t / (1.0 + t2)) / (2.0 * r**3)
-    return np.where(t < _SERIES_T, series, direct)
+    t = r / x
+    out = np.empty_like(t)
+    small = t < _SERIES_T
+    ts, xs = t[small], x[small]
+    t2 = ts * ts
+    acc = np.full_like(t2, _SERIES_COEF[-1])
+    for c in _SERIES_COEF[-2::-1]:  # Horner
+        acc = acc * t2 + c
+    out[small] = acc / (xs * xs * xs)
+    big = ~small
+    tb, rb = t[big], r[big]
+    out[big] = (np.arctan(tb) - tb / (1.0 + tb * tb)) / (2.0 * rb * rb * rb)
+    return out
 
 
 def segment_integral(x0: np.ndarray, x1: np.ndarray, r: np.ndarray) -> np.ndarray:
     """int_{x0}^{x1} dx / (x^2 + r^2)^2 for x0 <= x1, r >= 0, broadcast; +inf if the origin
     (the radar's foot at r = 0) lies in [x0, x1]."""
     x0, x1, r = np.broadcast_arrays(np.asarray(x0, float), np.asarray(x1, float), np.asarray(r, float))
+    shape = x0.shape
+    x0, x1, r = x0.ravel(), x1.ravel(), r.ravel()
     out = np.empty(x0.shape)
     inside = (x0 < 0.0) & (x1 > 0.0)
     # same side: mirror to 0 <= near < far
-    near = np.where(x0 >= 0.0, x0, -x1)
-    far = np.where(x0 >= 0.0, x1, -x0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # inside: F(x1) + F(-x0)
-        ins = _antiderivative(x1, r) + _antiderivative(-x0, r)
-        out = np.where(inside, np.where(r > 0.0, ins, np.inf), out)
-        # outside, near end farther than r: difference of tails; else difference of F
-        use_tail = near > r
-        q = _tail(np.where(use_tail, near, 1.0), r) - _tail(np.where(use_tail, far, 2.0), r)
-        f = _antiderivative(far, r) - _antiderivative(near, r)
-        outside = np.where(use_tail, q, np.where(r > 0.0, f, np.inf))
-    out = np.where(inside, out, outside)
-    # radar exactly at an endpoint (r = 0, near = 0): inf
-    out = np.where((r == 0.0) & (near == 0.0), np.inf, out)
-    return np.maximum(out, 0.0)
+    pos = x0 >= 0.0
+    near = np.where(pos, x0, -x1)
+    far = np.where(pos, x1, -x0)
+    # inside: F(x1) + F(-x0); r = 0 there means the radar is on the edge
+    m = inside & (r > 0.0)
+    out[m] = _antiderivative(x1[m], r[m]) + _antiderivative(-x0[m], r[m])
+    out[inside & (r == 0.0)] = np.inf
+    # outside, near end farther than r: difference of tails; else difference of F
+    outside = ~inside
+    m = outside & (near > r)
+    out[m] = _tail(near[m], r[m]) - _tail(far[m], r[m])
+    m = outside & (near <= r) & (r > 0.0)
+    out[m] = _antiderivative(far[m], r[m]) - _antiderivative(near[m], r[m])
+    out[outside & (near <= r) & (r == 0.0)] = np.inf  # radar at an endpoint
+    return np.maximum(out, 0.0).reshape(shape)
 
 
 def edge_exposure_matrix(p0_km: np.ndarray, p1_km: np.ndarray, radars_km: np.ndarray) -> np.ndarray:
