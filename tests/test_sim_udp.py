@@ -497,3 +497,34 @@ def test_set_mode_auto_starts_mission_time_and_px4_rtl_encoding(client):
         sim.advance(6.0)
         assert client.command(addr, 1, M.MAV_CMD_MISSION_START) == M.MAV_RESULT_ACCEPTED
         assert sim.mission_time_s(1) == pytest.approx(10.0)
+
+
+def test_message_interval_and_data_stream_requests_change_wall_rates(client):
+    with make_sim(client, [cfg()], speedup=50.0, telemetry_hz=10.0) as sim:
+        addr = ("127.0.0.1", sim.port(1))
+        client.wait_type("HEARTBEAT", 1)
+        # GLOBAL_POSITION_INT every 0.5 s (2 Hz), VFR_HUD off
+        assert client.command(addr, 1, M.MAV_CMD_SET_MESSAGE_INTERVAL, 33.0, 500_000.0) == M.MAV_RESULT_ACCEPTED
+        assert client.command(addr, 1, M.MAV_CMD_SET_MESSAGE_INTERVAL, 74.0, -1.0) == M.MAV_RESULT_ACCEPTED
+        assert client.command(addr, 1, M.MAV_CMD_SET_MESSAGE_INTERVAL, 9999.0, 1.0) == M.MAV_RESULT_DENIED
+        client.send(M.MAVLink_command_long_message(1, 1, M.MAV_CMD_GET_MESSAGE_INTERVAL, 0, 33, 0, 0, 0, 0, 0, 0), addr)
+        assert client.wait_type("MESSAGE_INTERVAL", 1).interval_us == 500_000
+        client.drain()
+        client.pump(3.0)
+        kinds = [m.get_type() for m, _, _ in client.inbox]
+        assert 4 <= kinds.count("GLOBAL_POSITION_INT") <= 8  # 2 per wall second
+        assert kinds.count("VFR_HUD") == 0
+        assert 20 <= kinds.count("ATTITUDE") <= 40  # unchanged: 10 Hz
+        # legacy REQUEST_DATA_STREAM: EXTRA1 (ATTITUDE) stopped, POSITION at 5 Hz
+        client.send(M.MAVLink_request_data_stream_message(1, 1, M.MAV_DATA_STREAM_EXTRA1, 0, 0), addr)
+        client.send(M.MAVLink_request_data_stream_message(1, 1, M.MAV_DATA_STREAM_POSITION, 5, 1), addr)
+        client.pump(0.3)
+        client.inbox.clear()
+        client.pump(2.0)
+        kinds = [m.get_type() for m, _, _ in client.inbox]
+        assert kinds.count("ATTITUDE") == 0 and 7 <= kinds.count("GLOBAL_POSITION_INT") <= 13
+        assert 1 <= kinds.count("HEARTBEAT") <= 3
+        # REQUEST_MESSAGE answers at once
+        client.send(M.MAVLink_command_long_message(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, 242, 0, 0, 0, 0, 0, 0), addr)
+        home = client.wait_type("HOME_POSITION", 1)
+        assert (home.latitude, home.longitude) == (450000000, -750000000)
