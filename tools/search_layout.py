@@ -221,15 +221,15 @@ def margins(plans, multi: bool) -> list[tuple[str, float]]:
                 / c23.mission_cost / 0.005
             add("pair 2-3 chosen", max(dom, mis))
         else:
-            add("overlap 1-2", -_gap(f[1].arrival_set, f[2].arrival_set) / 15.0)
-            add("overlap 2-3", -_gap(f[2].arrival_set, f[3].arrival_set) / 15.0)
+            add("overlap 1-2", -_gap(f[1].arrival_set, f[2].arrival_set) / 25.0)
+            add("overlap 2-3", -_gap(f[2].arrival_set, f[3].arrival_set) / 25.0)
             a, b = cands[(1, 2)], cands[(2, 3)]
-            dc = (b.team_cost - a.team_cost) / min(a.team_cost, b.team_cost) / 0.005
+            dc = (b.team_cost - a.team_cost) / min(a.team_cost, b.team_cost) / 0.01
             de = (a.eta_team_s - b.eta_team_s) / 25.0
             # trade-off: signs of dc and de agree (the cheaper pair is the later one)
             sgn = 1.0 if de >= 0 else -1.0
             add("trade-off", min(dc * sgn, abs(de)))
-            add("3.20 choice", abs(a.mission_cost - b.mission_cost) / min(a.mission_cost, b.mission_cost) / 0.005)
+            add("3.20 choice", abs(a.mission_cost - b.mission_cost) / min(a.mission_cost, b.mission_cost) / 0.01)
     except Fail:
         pass
     return out
