@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import logging
 import math
+import socket
 import threading
 import time
 from collections import deque
@@ -202,13 +203,23 @@ class MissionViewer:
                                          label=self._title, verbose=False)
         self._port = int(self._server.get_port())
         self._server.scene.set_up_direction("+z")
+        # No shadows: a km-scale map does not need them and they double the render cost
+        # (software WebGL in CI renders every frame on the CPU).
+        self._server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        self._server.scene.configure_environment_map(hdri=None)  # no HDR lighting to build
+        self._server.scene.add_light_ambient("/lights/ambient", intensity=1.6)
         self._build_gui()
         self._thread = threading.Thread(target=self._run, name="uavcoord-viewer", daemon=True)
         self._thread.start()
         return self
 
-    def stop(self) -> None:
-        """Stop the viewer thread and the server; the port is free when this returns."""
+    def stop(self, *, timeout_s: float = 10.0) -> None:
+        """Stop the viewer thread and the server; the port is free when this returns.
+
+        viser's own ``stop()`` can take several seconds while a browser holds idle
+        connections (Chromium keeps pre-connected sockets open); it runs on a helper
+        thread and this returns as soon as the listening socket is closed.
+        """
         if not self._started or self._stopped:
             self._stopped = True
             return
@@ -217,9 +228,23 @@ class MissionViewer:
             self._stop_flag = True
             self._wake.notify_all()
         if self._thread is not None:
-            self._thread.join(timeout=10.0)
-        if self._server is not None:
-            self._server.stop()
+            self._thread.join(timeout=timeout_s)
+        if self._server is None:
+            return
+        stopper = threading.Thread(target=self._server.stop, name="uavcoord-viewer-stop", daemon=True)
+        stopper.start()
+        deadline = time.monotonic() + timeout_s
+        while stopper.is_alive() and time.monotonic() < deadline:
+            stopper.join(0.02)
+            if not self._listening():
+                break
+
+    def _listening(self) -> bool:
+        host = "127.0.0.1" if self._host in ("0.0.0.0", "") else ("::1" if self._host == "::" else self._host)
+        fam = socket.AF_INET6 if ":" in host else socket.AF_INET
+        with socket.socket(fam, socket.SOCK_STREAM) as s:
+            s.settimeout(0.2)
+            return s.connect_ex((host, self.port)) == 0
 
     def __enter__(self) -> "MissionViewer":
         return self.start() if not self._started else self
@@ -609,14 +634,16 @@ class MissionViewer:
         # Target and bases.
         tz = span / 50.0
         self._add("/target", scene.add_icosphere("/target", radius=span / 90.0, color=(200, 0, 0),
-                                                 position=(float(target[0]), float(target[1]), tz)))
+                                                 position=(float(target[0]), float(target[1]), tz),
+                                                 cast_shadow=False, receive_shadow=False))
         self._label("/target/label", "target", (0.0, 0.0, span / 60.0))
         for vid, b in sorted(bases.items()):
             col = self._colour(vid)
             s = span / 90.0
             name = f"/bases/{vid}"
             self._add(name, scene.add_box(name, color=_darker(col, 0.2), dimensions=(s, s, s),
-                                          position=(float(b[0]), float(b[1]), 0.5 * s)))
+                                          position=(float(b[0]), float(b[1]), 0.5 * s),
+                                          cast_shadow=False, receive_shadow=False))
             self._label(f"{name}/label", f"base {vid}", (0.0, 0.0, s))
 
         # Border region.
@@ -701,7 +728,8 @@ class MissionViewer:
         if vid not in self._markers_made:
             v, f = geo.dart_mesh(self._marker_size())
             h = scene.add_mesh_simple(name, v.astype(np.float32), f, color=col, side="double",
-                                      flat_shading=True, position=pos, wxyz=wxyz, cast_shadow=False)
+                                      flat_shading=True, position=pos, wxyz=wxyz, cast_shadow=False,
+                                      receive_shadow=False)
             self._add(name, h)
             stalk = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, -max(z, 0.0)]]], np.float32)
             self._lines(f"{name}/stalk", stalk, _lighter(col, 0.4), px=1.0)
@@ -860,3 +888,77 @@ class MissionViewer:
                 legend=uplot.Legend(live=False),
             )
         self._gui[f"plot_{key}"] = h
+
+
+# --------------------------------------------------------------------------- demo / CLI
+
+
+def _demo_feed(viewer: MissionViewer, scenario_name: str) -> Callable[[float], None]:
+    """Feed ``viewer`` a scenario with SYNTHETIC straight-line routes (not a plan: the
+    planner and GCS feed real ones); returns step(t_s) that moves the vehicles."""
+    from planner.scenario import load_scenario
+
+    sc = load_scenario(scenario_name)
+    ids = [v.id for v in sc.vehicles]
+    region = sc.surveillance.polygon_km if sc.surveillance is not None else None
+    viewer.set_scene(area_km=sc.area_km, radars_km=sc.radars_km, radar_range_km=3.0,
+                     target_km=sc.target_km, bases_km={v.id: v.base for v in sc.vehicles},
+                     region_km=region, vehicle_ids=ids,
+                     altitudes_m={v.id: v.altitude_m for v in sc.vehicles})
+    routes = {v.id: np.array([v.base, sc.target_km]) for v in sc.vehicles}
+    viewer.set_paths(routes)
+    viewer.log_event(0.0, f"demo: scenario {sc.name!r}, synthetic straight routes (no planner)")
+
+    def step(t_s: float) -> None:
+        states, rows = {}, []
+        for v in sc.vehicles:
+            a, b = routes[v.id]
+            d = b - a
+            length = float(np.hypot(*d))
+            s = min(1.0, (v.v_min_mps / 1000.0) * t_s / max(length, 1e-9))
+            p = a + s * d
+            states[v.id] = dict(x_km=float(p[0]), y_km=float(p[1]), alt_m=v.altitude_m,
+                                heading_rad=float(math.atan2(d[1], d[0])), speed_mps=v.v_min_mps)
+            rows.append(dict(id=v.id, speed_mps=v.v_min_mps, cost=None, v_min_mps=v.v_min_mps,
+                             v_max_mps=v.v_max_mps, state="arrived" if s >= 1.0 else "en route"))
+        viewer.update_vehicles(states)
+        viewer.set_status(mission_time_s=t_s, speedup=10.0, paused=False, team=ids, eta_s=None, vehicles=rows)
+
+    return step
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m gcs.viewer", description=__doc__.splitlines()[0])
+    ap.add_argument("--demo", action="store_true", help="serve a demo scene (synthetic routes)")
+    ap.add_argument("--scenario", default="thesis", help="scenario name or TOML path for --demo")
+    ap.add_argument("--host", default="127.0.0.1")
+    ap.add_argument("--port", type=int, default=8080)
+    ap.add_argument("--seconds", type=float, default=0.0, help="--demo: stop after this many s (0: run until Ctrl-C)")
+    ap.add_argument("--screenshot", nargs=2, metavar=("URL", "OUT_PNG"),
+                    help="capture a running view with headless Chromium and exit")
+    args = ap.parse_args(argv)
+    if args.screenshot:
+        from gcs.viewer_browser import capture
+
+        capture(args.screenshot[0], args.screenshot[1])
+        print(f"wrote {args.screenshot[1]}")
+        return 0
+    if not args.demo:
+        ap.error("nothing to do: give --demo or --screenshot URL OUT_PNG")
+    with MissionViewer(host=args.host, port=args.port) as viewer:
+        step = _demo_feed(viewer, args.scenario)
+        print(f"viewer at {viewer.url} (Ctrl-C to stop)")
+        t0 = time.monotonic()
+        try:
+            while args.seconds <= 0 or time.monotonic() - t0 < args.seconds:
+                step(10.0 * (time.monotonic() - t0))
+                time.sleep(0.05)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

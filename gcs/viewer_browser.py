@@ -91,6 +91,10 @@ class HeadlessChromium:
             self._profile = None
             raise
         self.driver.set_page_load_timeout(self._timeout)
+        # --window-size is the outer size; make the viewport exactly width x height.
+        inner = self.driver.execute_script("return [window.innerWidth, window.innerHeight]")
+        if inner and (inner[0], inner[1]) != (self.width, self.height):
+            self.driver.set_window_size(2 * self.width - inner[0], 2 * self.height - inner[1])
         self.driver.set_script_timeout(self._timeout)
         return self
 
@@ -145,12 +149,14 @@ class HeadlessChromium:
             "const s = t.getState(); return arguments[0].every(n => n in s);",
             list(names), timeout_s=timeout_s)
 
-    def dismiss_notifications(self) -> int:
-        """Close viser's toasts (e.g. 'Software WebGL rendering detected'); returns how many."""
-        return int(self.js(
-            "let n = 0; for (const b of document.querySelectorAll("
-            "'.mantine-Notification-root button, .mantine-Notification-closeButton')) {"
-            " b.click(); n++; } return n;") or 0)
+    def dismiss_notifications(self) -> None:
+        """Hide viser's toasts (e.g. 'Software WebGL rendering detected') with a style
+        rule; clicking their close buttons animates them out and is slow on SwiftShader."""
+        self.js(
+            "if (!document.getElementById('uavcoord-hide-toasts')) {"
+            " const st = document.createElement('style'); st.id = 'uavcoord-hide-toasts';"
+            " st.textContent = '.mantine-Notifications-root { display: none !important; }';"
+            " document.head.appendChild(st); }")
 
     def screenshot(self) -> np.ndarray:
         """The viewport as an (H, W, 3) uint8 RGB array."""

@@ -407,7 +407,10 @@ def test_browser_scene_holds_the_expected_objects(live):
     for n in EXPECTED_NODES:
         assert n in state, n
     assert state["/vehicles/1/path"] is True and state["/vehicles/1/candidates"] is False
-    assert browser.js("return window.__viserTestpoints.rendererInfo.render.triangles") > 1000
+    # ... and three.js objects exist for them in the rendered scene
+    mounted = browser.js("const m = window.__viserMutable.nodeRefFromName;"
+                         "return arguments[0].filter(n => m[n] && m[n].isObject3D);", EXPECTED_NODES)
+    assert sorted(mounted) == sorted(EXPECTED_NODES)
 
 
 def _canvas(browser, *, settle_timeout_s: float = 8.0) -> np.ndarray:
