@@ -462,7 +462,10 @@ class Simulator:
                                 pass
                             continue
                         for msg, addr in v.link.receive(now):
-                            v.on_message(msg, addr, now)
+                            try:
+                                v.on_message(msg, addr, now)
+                            except Exception:  # noqa: BLE001 - a peer's message must not stop the loop
+                                v.handler_errors += 1
                     for v in self.vehicles:
                         v.poll(now)
                     if not self.lockstep and self.clock.speedup > 0:

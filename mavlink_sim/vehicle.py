@@ -127,6 +127,7 @@ class SimVehicle:
         self._last_mc: tuple[int, int, int] | None = None
         self.reached_log: list[tuple[int, float]] = []  # (seq, simulated instant), for tests
         self.ignored_messages = 0  # valid messages addressed to another system
+        self.handler_errors = 0  # messages whose handling raised (a bug; the loop carries on)
         self.params = ParamTable({
             "AIRSPEED_MIN": cfg.v_min_mps,
             "AIRSPEED_MAX": cfg.v_max_mps,
@@ -605,17 +606,18 @@ class SimVehicle:
 
     def _command(self, cmd: int, p, now_wall: float):
         R = mavlink
-        if any(isinstance(v, float) and math.isnan(v) for v in p[:4]) and cmd not in (
-                R.MAV_CMD_DO_CHANGE_SPEED,):
-            p = tuple(0.0 if isinstance(v, float) and math.isnan(v) else v for v in p)
+        raw = p
+        # integer-valued params: non-finite or absurd values become -1 (rejected below)
+        p = tuple(int(v) if isinstance(v, (int, float)) and math.isfinite(v) and abs(v) < 2**31 else -1
+                  for v in raw)
         if cmd == R.MAV_CMD_MISSION_START:
-            ok = self.start_mission(int(p[0]) if p[0] > 0 else 0, now_wall)
+            ok = self.start_mission(p[0] if p[0] > 0 else 0, now_wall)
             return (R.MAV_RESULT_ACCEPTED if ok else R.MAV_RESULT_DENIED), []
         if cmd == R.MAV_CMD_DO_SET_MISSION_CURRENT:
-            ok = self.set_current(int(p[0]), now_wall)
+            ok = self.set_current(p[0], now_wall)
             return (R.MAV_RESULT_ACCEPTED if ok else R.MAV_RESULT_DENIED), []
         if cmd == R.MAV_CMD_DO_CHANGE_SPEED:
-            speed = float(p[1])
+            speed = float(raw[1])
             if not math.isfinite(speed) or (speed <= 0 and speed not in (-1.0, -2.0)):
                 return R.MAV_RESULT_DENIED, []
             self._set_speed(speed)
@@ -624,11 +626,11 @@ class SimVehicle:
             self.return_to_launch(now_wall)
             return R.MAV_RESULT_ACCEPTED, []
         if cmd == R.MAV_CMD_DO_SET_MODE:
-            ok = self.set_mode(int(p[0]), int(p[1]), now_wall)
+            ok = p[0] >= 0 and p[1] >= 0 and self.set_mode(p[0], p[1], now_wall)
             return (R.MAV_RESULT_ACCEPTED if ok else R.MAV_RESULT_DENIED), []
         if cmd == R.MAV_CMD_SET_MESSAGE_INTERVAL:
-            mid, us = int(p[0]), float(p[1])
-            if mid not in self.intervals:
+            mid, us = p[0], float(raw[1])
+            if mid not in self.intervals or not math.isfinite(us):
                 return R.MAV_RESULT_DENIED, []
             if us < 0:
                 self.intervals[mid] = None
@@ -640,7 +642,7 @@ class SimVehicle:
             self.sim._telemetry_due_s = 0.0
             return R.MAV_RESULT_ACCEPTED, []
         if cmd == R.MAV_CMD_GET_MESSAGE_INTERVAL:
-            mid = int(p[0])
+            mid = p[0]
             if mid not in self.intervals:
                 return R.MAV_RESULT_DENIED, []
             iv = self.intervals[mid]
@@ -649,7 +651,7 @@ class SimVehicle:
         if cmd in (R.MAV_CMD_REQUEST_MESSAGE, R.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
                    R.MAV_CMD_GET_HOME_POSITION):
             mid = {R.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: AUTOPILOT_VERSION,
-                   R.MAV_CMD_GET_HOME_POSITION: HOME_POSITION}.get(cmd, int(p[0]))
+                   R.MAV_CMD_GET_HOME_POSITION: HOME_POSITION}.get(cmd, p[0])
             lat, lon = self.sim.local_to_geodetic(self.i, *self._xy())
             m = self.build(mid, lat, lon)
             if m is None:
