@@ -14,11 +14,12 @@ the margins of the thesis's decision sequence (Section 3.4.2):
      mission cost (3.20) picks one.
 
 Margins are in seconds (windows, gaps) and relative cost differences; the best layouts by
-nominal margin are then checked under random perturbations (start positions +-1 km,
-re-plan positions +-1 km, fault times +-5 s, re-plan delay 0-3 s) with methods exact and
-thesis, and the most robust one is printed as TOML.
+nominal margin seeds a hill-climb whose objective averages the margins over the nominal
+rollout and a few fixed perturbed ones (start positions +-1 km, re-plan positions +-1 km,
+fault times +-5 s, re-plan delay 0-3 s); the result is checked on fresh perturbations with
+methods exact and thesis and written as the two TOML files.
 
-    python tools/search_layout.py --seeds 0:400 --out /tmp/layout.toml
+    python tools/search_layout.py --variant 2 --seeds 0:800 --climb 1500 --out-dir /tmp
 """
 
 from __future__ import annotations
@@ -90,7 +91,7 @@ def random_layout(seed: int, structured: bool = True):
     corridor, UAV2 in the west, UAV3 in the south-west behind a denser southern field, the
     target on the east side (the decisions need UAV3's last leg more exposed than UAV1's)."""
     if structured:
-        return _structured_layout(seed)
+        return _structured_layout(seed, int(structured))
     rng = np.random.default_rng(seed)
     target = np.array([rng.uniform(50, 57), rng.uniform(12, 38)])
     while True:
@@ -128,15 +129,18 @@ def random_layout(seed: int, structured: bool = True):
     return np.round(np.asarray(radars), 3), bases.round(2), target.round(2)
 
 
-def _structured_layout(seed: int):
+def _structured_layout(seed: int, variant: int = 1):
     rng = np.random.default_rng(seed)
-    target = np.array([rng.uniform(50, 57), rng.uniform(18, 32)])
+    if variant == 1:
+        target = np.array([rng.uniform(50, 57), rng.uniform(18, 32)])
+        lo = [[2, 36], [2, 12], [8, 2]]
+        hi = [[10, 48], [10, 30], [26, 12]]
+    else:  # longer mission: target in the south-east, bases on the west side
+        target = np.array([rng.uniform(50, 57), rng.uniform(6, 20)])
+        lo = [[2, 40], [2, 24], [2, 4]]
+        hi = [[8, 48], [10, 34], [16, 14]]
     for _ in range(1000):
-        bases = np.array([
-            [rng.uniform(2, 10), rng.uniform(36, 48)],
-            [rng.uniform(2, 10), rng.uniform(12, 30)],
-            [rng.uniform(8, 26), rng.uniform(2, 12)],
-        ])
+        bases = rng.uniform(lo, hi)
         d = np.hypot(*(bases[:, None] - bases[None]).T)
         if d[np.triu_indices(3, 1)].min() >= 12:
             break
@@ -262,23 +266,6 @@ def _gap(x, y) -> float:
 
 def signature(plans):
     return tuple((p.team, p.dropped) for p in plans)
-
-
-def nominal(seed: int):
-    lay = random_layout(seed)
-    if lay is None:
-        return None
-    radars, bases, target = lay
-    out = {}
-    for multi in (False, True):
-        d = layout_dict("thesis-multi" if multi else "thesis", radars, bases, target, FAULTS_MULTI if multi else FAULTS)
-        s = parse_scenario(d, source=f"seed{seed}")
-        try:
-            m = decisions(rollout(s, method="exact"), multi)
-        except Fail as exc:
-            return None, str(exc)
-        out.update({("M" if multi else "S") + k: v for k, v in m.items()})
-    return lay, out
 
 
 def robust(lay, trials: int, seed: int = 1):
@@ -409,53 +396,46 @@ def climb(lay, iters: int, seed: int, methods=("exact",), log=print, robust_n: i
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", default="0:200")
-    ap.add_argument("--trials", type=int, default=12)
-    ap.add_argument("--keep", type=int, default=8)
-    ap.add_argument("--out", default=None)
+    ap.add_argument("--variant", type=int, default=2, help="structured generator variant (0 = unstructured)")
+    ap.add_argument("--seeds", default="0:800", help="seed range LO:HI to scan")
+    ap.add_argument("--start", type=int, default=None, help="skip the scan: start from this seed")
+    ap.add_argument("--climb", type=int, default=1500, help="hill-climb iterations (robust objective)")
+    ap.add_argument("--climb-seed", type=int, default=41)
+    ap.add_argument("--robust-n", type=int, default=4, help="perturbed rollouts in the climb objective")
+    ap.add_argument("--trials", type=int, default=15, help="perturbed rollouts of the final check")
+    ap.add_argument("--out-dir", default=None, help="write thesis.toml and thesis-multi.toml here")
     args = ap.parse_args(argv)
-    lo, hi = (int(x) for x in args.seeds.split(":"))
     t0 = time.perf_counter()
-    found = []
-    reasons: dict[str, int] = {}
-    for seed in range(lo, hi):
-        r = nominal(seed)
-        if r is None:
-            continue
-        lay, m = r
-        if lay is None:
-            key = m.split(" ")[0] if not m.startswith("multi") else "multi"
-            reasons[m[:24]] = reasons.get(m[:24], 0) + 1
-            continue
-        score = min(m.values())
-        found.append((score, seed, lay, m))
-        print(f"seed {seed}: nominal score {score:.2f} {({k: round(v, 2) for k, v in m.items()})}", flush=True)
-    print(f"{len(found)} of {hi - lo} layouts pass nominally ({time.perf_counter() - t0:.0f} s); failures: "
-          f"{dict(sorted(reasons.items(), key=lambda kv: -kv[1])[:8])}", flush=True)
-    found.sort(key=lambda f: -f[0])
-    best = None
-    for score, seed, lay, m in found[: args.keep]:
-        frac, worst = robust(lay, args.trials)
-        wscore = min(worst.values()) if worst else -1
-        print(f"seed {seed}: robust {frac:.3f}, worst margins {({k: round(v, 2) for k, v in worst.items()})}",
-              flush=True)
-        key = (frac, wscore)
-        if best is None or key > best[0]:
-            best = (key, seed, lay)
-    if best is None:
-        return 1
-    (frac, wscore), seed, lay = best
-    print(f"best: seed {seed}, robust {frac:.3f}, worst score {wscore:.2f}")
-    if args.out:
+    if args.start is None:
+        lo, hi = (int(x) for x in args.seeds.split(":"))
+        scored = []
+        for seed in range(lo, hi):
+            lay = random_layout(seed, structured=args.variant)
+            if lay is None or not valid(lay):
+                continue
+            scored.append((evaluate(lay)[0], seed))
+        scored.sort(reverse=True)
+        print(f"scanned {hi - lo} seeds in {time.perf_counter() - t0:.0f} s; best {scored[:5]}", flush=True)
+        start = scored[0][1]
+    else:
+        start = args.start
+    lay = random_layout(start, structured=args.variant)
+    for rnd in range(max(1, args.climb // 50)):
+        lay, sc, det = climb(lay, 50, args.climb_seed * 1000 + rnd, log=lambda m: None, robust_n=args.robust_n)
+        print(f"round {rnd}: score {sc:.3f}, weak margins {({k: v for k, v in det.items() if v < 1})}", flush=True)
+    frac, worst = robust(lay, args.trials, seed=7)
+    print(f"final: robust fraction {frac:.3f} over {args.trials} perturbed rollouts x 2 scenarios x 2 methods")
+    print("worst margins:", {k: round(v, 2) for k, v in worst.items()})
+    if args.out_dir:
         radars, bases, target = lay
         for multi in (False, True):
             name = "thesis-multi" if multi else "thesis"
             d = layout_dict(name, radars, bases, target, FAULTS_MULTI if multi else FAULTS)
-            txt = to_toml(d, f"layout from tools/search_layout.py seed {seed} (robust fraction {frac:.3f})")
-            path = args.out.replace(".toml", f"-{name}.toml")
-            with open(path, "w") as fh:
-                fh.write(txt)
-            print("wrote", path)
+            note = (f"layout from tools/search_layout.py --variant {args.variant} --start {start} "
+                    f"--climb {args.climb} --climb-seed {args.climb_seed} --robust-n {args.robust_n}")
+            with open(f"{args.out_dir}/{name}.toml", "w") as fh:
+                fh.write(to_toml(d, note))
+            print("wrote", f"{args.out_dir}/{name}.toml")
     return 0
 
 
