@@ -873,8 +873,10 @@ class MissionViewer:
         if old is not None:
             old.remove()
         series = [uplot.Series(label=xlabel)]
-        for lab, col, fill, w in zip(data.labels, data.colours, data.fills, data.widths):
-            s = uplot.Series(label=lab, stroke=col, width=w)
+        dots = data.points or tuple(False for _ in data.labels)
+        for lab, col, fill, w, dot in zip(data.labels, data.colours, data.fills, data.widths, dots):
+            s = uplot.Series(label=lab, stroke=col, width=w,
+                             points=uplot.Series_Points(show=bool(dot), size=7.0, fill=col))
             if fill is not None:
                 s["fill"] = fill
             series.append(s)

@@ -246,20 +246,20 @@ def scene_frame(points_km: np.ndarray, *, fov_rad: float = math.radians(45.0),
 def split_intervals(theta_s, cost) -> list[tuple[np.ndarray, np.ndarray]]:
     """Split a sampled coordination function into its intervals.
 
-    ``theta_s`` (N,) increasing arrival times, ``cost`` (N,); a NaN cost marks a gap between
-    intervals of the arrival set.  Returns [(theta, cost), ...], one per run of finite
-    samples (runs of a single sample are kept: a one-velocity band is a point).
+    ``theta_s`` (N,) arrival times and ``cost`` (N,); a NaN in either marks a gap between
+    intervals of the arrival set (so ``[*interval_1, nan, *interval_2, nan]`` works).
+    Within an interval theta must not decrease; repeated theta samples (a one-velocity
+    band sampled as linspace(a, a, n)) are kept once.  Returns [(theta, cost), ...], one
+    per run of finite samples; a run of one sample is a point of the arrival set.
     """
     t = np.asarray(theta_s, dtype=float)
     c = np.asarray(cost, dtype=float)
     if t.ndim != 1 or c.shape != t.shape:
         raise ValueError(f"coordination curve: expected theta_s and cost of equal shape (N,), "
                          f"got {t.shape} and {c.shape}")
-    if np.any(~np.isfinite(t)):
-        raise ValueError("coordination curve: theta_s must be finite")
-    if t.size > 1 and np.any(np.diff(t) <= 0):
-        raise ValueError("coordination curve: theta_s must be strictly increasing")
-    ok = np.isfinite(c)
+    if np.any(np.isinf(t)):
+        raise ValueError("coordination curve: theta_s must be finite or NaN (a gap)")
+    ok = np.isfinite(c) & np.isfinite(t)
     runs: list[tuple[np.ndarray, np.ndarray]] = []
     i, n = 0, len(t)
     while i < n:
@@ -269,7 +269,11 @@ def split_intervals(theta_s, cost) -> list[tuple[np.ndarray, np.ndarray]]:
         j = i
         while j + 1 < n and ok[j + 1]:
             j += 1
-        runs.append((t[i : j + 1], c[i : j + 1]))
+        rt, rc = t[i : j + 1], c[i : j + 1]
+        if np.any(np.diff(rt) < 0):
+            raise ValueError("coordination curve: theta_s must be increasing within each interval")
+        keep = np.concatenate([[True], np.diff(rt) > 0])
+        runs.append((rt[keep], rc[keep]))
         i = j + 1
     return runs
 
@@ -285,6 +289,7 @@ class PlotData:
     widths: tuple[float, ...]
     y_range: tuple[float, float]
     x_range: tuple[float, float]
+    points: tuple[bool, ...] = ()  # per y column: draw sample dots (a one-point interval)
 
 
 def _css(rgb: Sequence[int], alpha: float | None = None) -> str:
@@ -357,7 +362,7 @@ def coordination_plot_data(
         extra.append(float(eta_s) + eps)
     x = np.unique(np.concatenate([x, np.asarray(extra, dtype=float)]))
     cols: list[np.ndarray] = [x]
-    labels, ccols, fills, widths = [], [], [], []
+    labels, ccols, fills, widths, dots = [], [], [], [], []
     for label, col, t, c in pieces:
         y = np.full(len(x), np.nan)
         inside = (x >= t[0]) & (x <= t[-1])
@@ -367,6 +372,7 @@ def coordination_plot_data(
         ccols.append(col)
         fills.append(None)
         widths.append(2.0)
+        dots.append(len(t) == 1)
     for k, (a, b) in enumerate(windows):
         # A bracket: down the left edge at a, along the bottom, up the right edge at b.
         y = np.full(len(x), np.nan)
@@ -379,6 +385,7 @@ def coordination_plot_data(
         ccols.append("rgba(110,110,110,0.7)")
         fills.append(None)
         widths.append(4.0)
+        dots.append(False)
     if eta_s is not None:
         y = np.full(len(x), np.nan)
         i0 = int(np.searchsorted(x, float(eta_s)))
@@ -389,6 +396,7 @@ def coordination_plot_data(
         ccols.append("rgb(20,20,20)")
         fills.append(None)
         widths.append(2.0)
+        dots.append(False)
     return PlotData(
         columns=tuple(cols),
         labels=tuple(labels),
@@ -397,6 +405,7 @@ def coordination_plot_data(
         widths=tuple(widths),
         y_range=(y_lo, y_hi),
         x_range=(float(x[0]), float(x[-1])),
+        points=tuple(dots),
     )
 
 
@@ -435,4 +444,5 @@ def surveillance_plot_data(alphas, team_costs: Mapping[str, Sequence[float]]) ->
         widths=tuple(widths),
         y_range=_padded(float(yall.min()), float(yall.max())),
         x_range=(float(a[0]), float(a[-1])),
+        points=tuple(True for _ in labels),
     )

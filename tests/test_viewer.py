@@ -205,6 +205,16 @@ def test_split_intervals_follows_nan_gaps():
     assert [list(r[0]) for r in runs] == [[0, 1], [4, 5, 6], [8]]
     with pytest.raises(ValueError, match="increasing"):
         geo.split_intervals(t[::-1], c)
+    # the executive's format: each interval sampled with linspace, NaN after each (theta
+    # too); a one-velocity band is linspace(a, a, n) -> one point
+    th = np.concatenate([np.linspace(290.4, 423.5, 5), [np.nan], np.full(4, 483.4), [np.nan]])
+    cc = np.concatenate([np.linspace(1.0, 2.0, 5), [np.nan], np.full(4, 0.7), [np.nan]])
+    runs = geo.split_intervals(th, cc)
+    assert len(runs) == 2 and len(runs[0][0]) == 5 and list(runs[1][0]) == [483.4]
+    pdata = geo.coordination_plot_data({1: (th, cc)}, window_s=[(290.4, 423.5)], eta_s=400.0)
+    assert pdata.labels[:2] == ("UAV 1", "UAV 1 (2)")
+    assert pdata.points[:2] == (False, True)  # the one-point interval is drawn as a dot
+    assert len(pdata.points) == len(pdata.labels) == len(pdata.columns) - 1
 
 
 def test_coordination_plot_series_are_contiguous_and_exact():
