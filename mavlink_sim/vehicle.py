@@ -17,7 +17,8 @@ flown: each vehicle keeps its configured altitude (altitude separation, SPEC 6.1
 
 Mission time: seconds of simulated time since the vehicle first accepted
 MAV_CMD_MISSION_START (or first entered AUTO); later starts do not reset it. Fault
-schedules are in mission time.
+schedules are in mission time. The COMMAND_ACK accepting MISSION_START / DO_SET_MODE is
+followed by a SYSTEM_TIME stamped at the accept instant, so a GCS knows when the clock started.
 
 Events are not sampled (SPEC 6.2): MISSION_ITEM_REACHED and a fault's PARAM_VALUEs and
 STATUSTEXT go out at the simulated instant they happen (the leg completion is
@@ -602,6 +603,8 @@ class SimVehicle:
             p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
         result, extra = self._command(cmd, p, now_wall)
         ack = mavlink.MAVLink_command_ack_message(cmd, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+        if cmd in (mavlink.MAV_CMD_MISSION_START, mavlink.MAV_CMD_DO_SET_MODE) and result == mavlink.MAV_RESULT_ACCEPTED:
+            extra = extra + [self.system_time(self.sim.t_s)]  # the accept instant (mission clock start)
         self._reply([ack] + extra, addr)
 
     def _command(self, cmd: int, p, now_wall: float):

@@ -101,6 +101,13 @@ def test_200_item_upload_readback_start_and_reach_in_order(client):
             assert math.dist(enu(gp.lat * 1e-7, gp.lon * 1e-7), enu(lat, lon)) < 60.0
             if seq > 1:
                 assert math.hypot(gp.vx, gp.vy) / 100.0 == pytest.approx(150.0, abs=0.02)
+        # within the kinematic limits, seen from outside: between two event fixes the vehicle
+        # covers at most 150 m/s x dt and turns at most 18 deg/s x dt
+        for (ta, ga), (tb, gb) in zip(stamps, stamps[1:]):
+            dist = math.dist(enu(ga.lat * 1e-7, ga.lon * 1e-7), enu(gb.lat * 1e-7, gb.lon * 1e-7))
+            assert dist <= 150.0 * (tb - ta) + 0.5
+            dh = abs((gb.hdg - ga.hdg + 18000) % 36000 - 18000) / 100.0
+            assert dh <= 18.0 * (tb - ta) + 0.02
         # flown at the commanded airspeed: waypoint-to-waypoint time ~ leg length / 150 m/s
         flown = times[-1] - times[0]
         assert flown == pytest.approx(path_m / 150.0, rel=0.01)
@@ -175,7 +182,8 @@ def test_actuator_fault_k_0545_at_150_mps_slows_to_120_and_reports(client):
         sim.advance(30.0)  # loiter before the mission: mission time has not started
         assert sim.mission_time_s(1) is None
         assert client.command(addr, 1, M.MAV_CMD_MISSION_START) == M.MAV_RESULT_ACCEPTED
-        t_start = sim.time_s()
+        t_start = client.wait_type("SYSTEM_TIME", 1).time_boot_ms / 1000.0  # follows the ACK
+        assert t_start == pytest.approx(sim.time_s() - sim.mission_time_s(1), abs=1e-3)
         sim.advance(19.9)
         client.pump(0.2)
         assert not any(m.get_type() == "STATUSTEXT" for m, _, _ in client.inbox)
