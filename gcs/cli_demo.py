@@ -5,7 +5,6 @@ whole scenario: healthy plan, faults, re-plans, allocation, strike, surveillance
 from __future__ import annotations
 
 import asyncio
-import os
 import secrets
 import socket
 import sys
@@ -18,6 +17,8 @@ __all__ = ["add_arguments", "run", "run_demo"]
 
 def add_arguments(p) -> None:
     add_common_arguments(p)
+    p.add_argument("--signing", action="store_true",
+                   help="MAVLink 2 signing between the GCS and the vehicles (a fresh in-process key)")
     p.add_argument("--speedup", type=float, default=20.0,
                    help="simulated seconds per wall second during the strike (default 20)")
     p.add_argument("--survey-speedup", type=float, default=1000.0,

@@ -8,15 +8,12 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import os
 import sys
 from pathlib import Path
 
 from gcs.errors import UsageError
 
-__all__ = ["add_arguments", "run", "add_common_arguments", "fly", "signing_key_from_env"]
-
-SIGNING_ENV = "UAVCOORD_SIGNING_KEY"
+__all__ = ["add_arguments", "run", "add_common_arguments", "fly", "signing_key_from_file"]
 
 
 def add_common_arguments(p) -> None:
@@ -32,26 +29,28 @@ def add_common_arguments(p) -> None:
     p.add_argument("--tlog", type=Path, help="write a MAVLink telemetry log (.tlog) of all traffic here")
     p.add_argument("--no-survey", action="store_true", help="stop after the strike (no surveillance phase)")
     p.add_argument("--timeout", type=float, default=1800.0, help="wall-clock limit of the whole run, s")
-    p.add_argument("--signing", action="store_true",
-                   help=f"MAVLink 2 signing with the key in ${SIGNING_ENV} (passphrase; never logged)")
+    p.add_argument("--discover-timeout", type=float, default=20.0,
+                   help="wall seconds to wait for every scenario vehicle's HEARTBEAT (default 20)")
     p.add_argument("--quiet", action="store_true", help="print only the final summary")
 
 
 def add_arguments(p) -> None:
     add_common_arguments(p)
     p.add_argument("--listen", default="udpin:0.0.0.0:14550", help="UDP address to listen on")
+    p.add_argument("--signing-key-file", default=None,
+                   help="MAVLink 2 signing: file with 64 hex digits or a passphrase (as `uavcoord sim`); never logged")
     p.add_argument("--connect", action="append", default=[], help="udpout:HOST:PORT to connect to (repeatable)")
     p.add_argument("--survey-speedup", type=float, default=None,
                    help="set SIM_SPEEDUP on the vehicles for the surveillance phase (simulators only)")
 
 
-def signing_key_from_env() -> bytes:
-    from gcs.links import signing_key_from_passphrase
+def signing_key_from_file(path: str) -> bytes:
+    from mavlink_sim.signing import load_key_file
 
-    phrase = os.environ.get(SIGNING_ENV)
-    if not phrase:
-        raise UsageError(f"--signing needs the shared passphrase in ${SIGNING_ENV}")
-    return signing_key_from_passphrase(phrase)
+    try:
+        return load_key_file(path)
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"--signing-key-file: {exc}") from None
 
 
 def load(args):
@@ -60,8 +59,8 @@ def load(args):
     scenario = load_scenario(args.scenario)
     if not (0 <= args.viewer_port <= 65535):
         raise UsageError(f"--viewer-port: expected 0..65535, got {args.viewer_port}")
-    if args.timeout <= 0:
-        raise UsageError("--timeout: expected a positive number of seconds")
+    if args.timeout <= 0 or args.discover_timeout <= 0:
+        raise UsageError("--timeout / --discover-timeout: expected a positive number of seconds")
     for path in (args.report, args.tlog):
         if path is not None and path.parent and not path.parent.exists():
             raise UsageError(f"{path}: folder {path.parent} does not exist")
@@ -79,6 +78,7 @@ async def fly(scenario, args, *, listen: str, connect=(), strike_speedup=None, s
     console = Console(stderr=False, quiet=bool(getattr(args, "quiet", False)))
     cfg = ExecutiveConfig(method=args.method, split=args.split, survey=not args.no_survey,
                           mission_timeout_s=args.timeout, strike_speedup=strike_speedup,
+                          discover_timeout_s=args.discover_timeout,
                           survey_speedup=survey_speedup)
     viewer = None
     loop = asyncio.get_running_loop()
@@ -148,12 +148,12 @@ def run(args) -> int:
     from gcs.links import parse_endpoint
 
     scenario = load(args)
-    for e in [args.listen, *args.connect]:
+    for flag, e in [("--listen", args.listen), *(("--connect", c) for c in args.connect)]:
         try:
             parse_endpoint(e)
         except ValueError as exc:
-            raise UsageError(str(exc)) from None
-    key = signing_key_from_env() if args.signing else None
+            raise UsageError(f"{flag}: {exc}") from None
+    key = signing_key_from_file(args.signing_key_file) if args.signing_key_file else None
     from gcs.executive import ExecutiveError
 
     try:

@@ -43,6 +43,7 @@ from typing import Any, Callable
 
 import numpy as np
 import shapely
+from shapely.ops import nearest_points
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs import mission_items as mi
@@ -54,7 +55,8 @@ from planner.scenario import Scenario
 from planner.lanes import fixed_wing_route
 from planner.surveillance import SurveyVehicle, choose_team
 
-__all__ = ["Phase", "ExecutiveConfig", "FlightExecutive", "speed_command", "remaining_path_km", "extend_passes",
+__all__ = ["Phase", "ExecutiveConfig", "FlightExecutive", "speed_command", "remaining_path_km", "turn_loss_km",
+           "TURN_LOSS_TABLE",
            "VehicleClock", "ExecutiveError"]
 
 log = logging.getLogger(__name__)
@@ -97,14 +99,37 @@ class ExecutiveConfig:
 # --------------------------------------------------------------------------- pure helpers
 
 
-def remaining_path_km(position_km, waypoints_km: np.ndarray, next_index: int) -> float:
-    """Length of the path still to fly: position -> waypoints[next_index] -> ... -> last (km)."""
+#: extra distance flown at a waypoint turn of angle phi, in turn radii R = v / turn rate, for a
+#: fly-over L1 follower (the vehicle passes the waypoint, then turns onto the next leg), as
+#: measured on mavlink_sim's kinematics (tests/test_executive.py re-measures it)
+TURN_LOSS_TABLE = ((0.0, 0.0), (45.0, 0.0), (60.0, 0.07), (90.0, 0.59), (120.0, 1.54),
+                   (150.0, 2.77), (170.0, 7.85), (180.0, 12.0))
+
+
+def turn_loss_km(phi_rad, turn_radius_km: float) -> np.ndarray:
+    """Extra path (km) of turns of ``phi_rad`` (array) with radius ``turn_radius_km`` (TURN_LOSS_TABLE)."""
+    deg, f = np.asarray(TURN_LOSS_TABLE).T
+    return np.interp(np.degrees(np.abs(phi_rad)), deg, f) * turn_radius_km
+
+
+def remaining_path_km(position_km, waypoints_km: np.ndarray, next_index: int, *,
+                      turn_radius_km: float = 0.0, heading_rad: float | None = None) -> float:
+    """Length of the path still to fly: position -> waypoints[next_index] -> ... -> last (km),
+    plus the turn losses (:func:`turn_loss_km`) at the waypoints still to turn at and, given the
+    vehicle's heading (psi, counter-clockwise from east), the turn onto the first leg."""
     wps = np.asarray(waypoints_km, dtype=float)
     j = min(max(int(next_index), 0), len(wps) - 1)
     p = np.asarray(position_km, dtype=float)
-    d = float(np.hypot(*(wps[j] - p)))
-    if j + 1 < len(wps):
-        d += float(np.sum(np.hypot(*np.diff(wps[j:], axis=0).T)))
+    pts = np.vstack([p[None, :], wps[j:]])
+    legs = np.diff(pts, axis=0)
+    d = float(np.sum(np.hypot(legs[:, 0], legs[:, 1])))
+    if turn_radius_km > 0 and len(legs) > 1:
+        h = np.arctan2(legs[:, 1], legs[:, 0])
+        phi = np.angle(np.exp(1j * np.diff(h)))
+        d += float(np.sum(turn_loss_km(phi, turn_radius_km)))
+    if turn_radius_km > 0 and heading_rad is not None and len(legs) and np.hypot(*legs[0]) > 0:
+        phi0 = np.angle(np.exp(1j * (np.arctan2(legs[0, 1], legs[0, 0]) - heading_rad)))
+        d += float(turn_loss_km(phi0, turn_radius_km))
     return d
 
 
@@ -114,26 +139,6 @@ def speed_command(remaining_km: float, time_left_s: float, v_min_mps: float, v_m
         return float(v_max_mps)
     v = 1000.0 * remaining_km / time_left_s
     return float(min(max(v, v_min_mps), v_max_mps))
-
-
-def extend_passes(waypoints_km, lead_km: float) -> np.ndarray:
-    """Lengthen every pass (waypoints 2i -> 2i+1 of a boustrophedon route) by ``lead_km`` at both ends.
-
-    The turn between passes then happens outside the surveyed strip: the vehicle is back on
-    the pass line (lead-in) before its sensor footprint enters the region.
-    """
-    w = np.array(waypoints_km, dtype=float)
-    if w.ndim != 2 or w.shape[1] != 2 or len(w) % 2:
-        raise ValueError(f"expected an even number of (2,) pass end points, got shape {w.shape}")
-    if lead_km <= 0 or len(w) == 0:
-        return w
-    a, b = w[0::2], w[1::2]
-    d = b - a
-    n = np.hypot(d[:, 0], d[:, 1])
-    u = np.divide(d, n[:, None], out=np.zeros_like(d), where=n[:, None] > 0)
-    w[0::2] = a - lead_km * u
-    w[1::2] = b + lead_km * u
-    return w
 
 
 class VehicleClock:
@@ -453,7 +458,7 @@ class FlightExecutive:
         if region is None:  # no region: return to base
             target = np.asarray(self.scenario.vehicle(v.id).base_km, dtype=float)
         else:
-            target = np.asarray(shapely.ops.nearest_points(region, shapely.Point(pos))[0].coords[0])
+            target = np.asarray(nearest_points(region, shapely.Point(pos))[0].coords[0])
         return mi.surveillance_mission(target[None, :], origin=self.scenario.origin, altitude_m=v.altitude_m,
                                        airspeed_mps=min(max(v.v_min_mps, 0.5 * (v.v_min_mps + v.v_max_mps)),
                                                         v.v_max_mps),
@@ -601,11 +606,18 @@ class FlightExecutive:
                 t_s = self.mission_time(v, st.time_boot_s)
                 if t_s is None:
                     continue
-                d_km = remaining_path_km(st.position.xy_km, v.waypoints_km, st.mission_seq - v.first_wp_seq)
                 left = v.arrival_t_s - t_s
+                cmd = v.v_cmd_mps or v.v_max_mps
+                psi = None if st.heading_deg is None else math.pi / 2 - math.radians(st.heading_deg)
+                for _ in range(3):  # the turn radius depends on the speed being solved for
+                    r_km = cmd / math.radians(self.config.turn_rate_dps) / 1000.0
+                    d_km = remaining_path_km(st.position.xy_km, v.waypoints_km, st.mission_seq - v.first_wp_seq,
+                                             turn_radius_km=r_km, heading_rad=psi)
+                    if left < 1.0 or d_km < 0.2:
+                        break
+                    cmd = speed_command(d_km, left, v.v_min_mps, v.v_max_mps)
                 if left < 1.0 or d_km < 0.2:
                     continue
-                cmd = speed_command(d_km, left, v.v_min_mps, v.v_max_mps)
                 if v.v_cmd_mps is None or (abs(cmd - v.v_cmd_mps) > self.config.speed_deadband_mps
                                            and now - v.last_cmd_wall > 0.2):
                     v.v_cmd_mps = cmd

@@ -57,12 +57,44 @@ def test_vehicle_clock_reboot_resets():
     assert clk.now(1.1) == pytest.approx(0.2)
 
 
-def test_extend_passes_keeps_lines_and_adds_lead():
-    from gcs.executive import extend_passes
+def flown_extra_m(phi_deg: float, v: float = 150.0, rate_dps: float = 18.0) -> float:
+    """Fly two 20 km legs with a turn of phi on mavlink_sim's kinematics: extra path over 40 km (m)."""
+    from mavlink_sim.kinematics import Fleet
 
-    w = np.array([[0.0, 0.05], [2.0, 0.05], [2.0, 0.15], [0.0, 0.15]])
-    e = extend_passes(w, 0.5)
-    assert e.tolist() == [[-0.5, 0.05], [2.5, 0.05], [2.5, 0.15], [-0.5, 0.15]]
-    assert np.array_equal(extend_passes(w, 0.0), w)
-    with pytest.raises(ValueError):
-        extend_passes(w[:3], 0.5)
+    L = 20000.0
+    f = Fleet(x_m=[-L], y_m=[0], psi_rad=[0.0], v_mps=[v], v_min_mps=[89], v_max_nom_mps=[220],
+              turn_rate_max_rps=[np.radians(rate_dps)], accel_max_mps2=[5])
+    f.v_cmd[:] = v
+    f.set_leg(0, -L, 0, 0, 0, 50.0)  # WP_RADIUS 50 m, the simulator's default
+    ph = np.radians(phi_deg)
+    dt, t, stage = 0.02, 0.0, 0
+    for _ in range(200000):
+        ev = f.step(dt)
+        t += dt
+        if ev is not None and ev[0][0]:
+            if stage == 0:
+                f.set_leg(0, 0, 0, L * np.cos(ph), L * np.sin(ph), 50.0)
+                stage = 1
+            else:
+                t -= dt * (1 - ev[1][0])
+                break
+    return t * v - 2 * L
+
+
+@pytest.mark.parametrize("phi", [30.0, 90.0, 120.0, 150.0])
+def test_turn_loss_table_matches_the_simulated_follower(phi):
+    from gcs.executive import turn_loss_km
+
+    r_km = 150.0 / np.radians(18.0) / 1000.0
+    measured_km = flown_extra_m(phi) / 1000.0
+    # the acceptance radius cuts 50 m off each pair of legs; the table leaves that saving out
+    assert float(turn_loss_km(np.radians(phi), r_km)) == pytest.approx(max(measured_km, 0.0), abs=0.12 * r_km)
+
+
+def test_remaining_path_adds_turn_losses():
+    from gcs.executive import turn_loss_km
+
+    wps = np.array([[1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])  # two 90 degree turns
+    base = remaining_path_km((0.0, 0.0), wps, 0)
+    with_turns = remaining_path_km((0.0, 0.0), wps, 0, turn_radius_km=0.5)
+    assert with_turns - base == pytest.approx(2 * float(turn_loss_km(np.pi / 2, 0.5)))
