@@ -133,11 +133,14 @@ def run(args) -> int:
     sim.start()
     try:
         end = None if args.duration is None else time.monotonic() + args.duration
-        while end is None or time.monotonic() < end:
+        while (end is None or time.monotonic() < end) and sim.running:
             time.sleep(0.2 if end is None else max(min(0.2, end - time.monotonic()), 0.0))
     except KeyboardInterrupt:
         pass
     finally:
         sim.stop()
+    if sim.loop_error is not None:
+        console.print(f"simulator stopped on an internal error: {sim.loop_error!r}", style="red")
+        return 1
     console.print(f"stopped at simulated t = {sim.t_s:.1f} s")
     return 0

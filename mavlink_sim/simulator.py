@@ -139,6 +139,7 @@ class Simulator:
         self._by_sysid = {c.sysid: i for i, c in enumerate(configs)}
         self._next_fault_s: float | None = None
         self._telemetry_due_s = 0.0  # wall time of the earliest due telemetry message
+        self.loop_error: BaseException | None = None  # set if the I/O thread died of a bug
         self._wake_r, self._wake_w = socket.socketpair()
         self._wake_r.setblocking(False)
         self._wake_w.setblocking(False)
@@ -443,6 +444,12 @@ class Simulator:
         return max(min(ds) - now_wall, 0.0)
 
     def _run(self) -> None:
+        try:
+            self._loop()
+        except BaseException as exc:  # a bug: keep it for the owner (see loop_error), stop cleanly
+            self.loop_error = exc
+
+    def _loop(self) -> None:
         sel = selectors.DefaultSelector()
         try:
             for v in self.vehicles:
