@@ -36,8 +36,10 @@ Chromium; see ``scripts/screenshot.py``).
 
 from __future__ import annotations
 
+import html
 import logging
 import math
+import re
 import socket
 import threading
 import time
@@ -675,9 +677,10 @@ class MissionViewer:
             dd.value = str(ids[0])
             self._gui["fault_button"].disabled = False
         for name in ("coordination", "surveillance"):
-            h = self._gui.pop(f"plot_{name}", None)
-            if h is not None:
-                h.remove()
+            for suffix in ("", "_legend"):
+                h = self._gui.pop(f"plot_{name}{suffix}", None)
+                if h is not None:
+                    h.remove()
 
     def _z_for(self, vid: int) -> float:
         return self._altitude_km.get(vid, 0.0) + 0.05
@@ -706,7 +709,7 @@ class MissionViewer:
         for vid, polys in segs.items():
             z = self._z_for(vid)
             s = np.concatenate([geo.polyline_segments(p, z_km=z) for p in polys], axis=0)
-            self._lines(f"/vehicles/{vid}/lanes", s, _darker(self._colour(vid), 0.15), px=2.0, layer="lanes")
+            self._lines(f"/vehicles/{vid}/lanes", s, _lighter(self._colour(vid), 0.35), px=1.0, layer="lanes")
 
     def _apply_reset_trails(self) -> None:
         for vid in list(self._trails):
@@ -869,9 +872,10 @@ class MissionViewer:
     def _apply_plot(self, key: str, data: geo.PlotData, title: str, xlabel: str, ylabel: str) -> None:
         from viser import uplot
 
-        old = self._gui.pop(f"plot_{key}", None)
-        if old is not None:
-            old.remove()
+        for suffix in ("", "_legend"):
+            old = self._gui.pop(f"plot_{key}{suffix}", None)
+            if old is not None:
+                old.remove()
         series = [uplot.Series(label=xlabel)]
         dots = data.points or tuple(False for _ in data.labels)
         for lab, col, fill, w, dot in zip(data.labels, data.colours, data.fills, data.widths, dots):
@@ -880,16 +884,33 @@ class MissionViewer:
             if fill is not None:
                 s["fill"] = fill
             series.append(s)
+        order = 0.0 if key == "coordination" else 2.0
         with self._gui["plots"]:
             h = self._server.gui.add_uplot(
-                data.columns, tuple(series), title=title, aspect=1.4,
-                order=0 if key == "coordination" else 1,
+                data.columns, tuple(series), title=title, aspect=1.4, order=order,
                 scales={"x": uplot.Scale(time=False, range=data.x_range),
                         "y": uplot.Scale(range=data.y_range)},
                 axes=(uplot.Axis(label=xlabel), uplot.Axis(label=ylabel)),
-                legend=uplot.Legend(live=False),
+                legend=uplot.Legend(show=False),
             )
+            legend = self._server.gui.add_html(_legend_html(data.labels, data.colours), order=order + 1.0)
         self._gui[f"plot_{key}"] = h
+        self._gui[f"plot_{key}_legend"] = legend
+
+
+def _legend_html(labels: Sequence[str], colours: Sequence[str]) -> str:
+    """One legend entry per distinct series name (further intervals "UAV 1 (2)" fold into
+    "UAV 1"): uPlot's own legend would list every interval separately."""
+    seen: dict[str, str] = {}
+    for lab, col in zip(labels, colours):
+        base = re.sub(r" \(\d+\)$", "", lab)
+        seen.setdefault(base, col)
+    items = "".join(
+        f'<span style="white-space:nowrap;margin-right:0.9em">'
+        f'<span style="display:inline-block;width:1.4em;height:0.3em;vertical-align:middle;'
+        f'background:{html.escape(col)};margin-right:0.3em"></span>{html.escape(lab)}</span> '
+        for lab, col in seen.items())
+    return f'<div style="font-size:0.8em;line-height:1.7;padding:0 0.4em 0.6em">{items}</div>'
 
 
 # --------------------------------------------------------------------------- demo / CLI

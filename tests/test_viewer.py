@@ -251,6 +251,15 @@ def test_coordination_plot_series_are_contiguous_and_exact():
     assert sorted(eta[k]) == [lo, hi]
 
 
+def test_plot_legend_folds_intervals_and_escapes():
+    from gcs.viewer import _legend_html
+
+    out = _legend_html(("UAV 1", "UAV 1 (2)", "UAV 2", "team window", "team window", "<b>"),
+                       ("rgb(1,2,3)", "rgb(1,2,3)", "rgb(4,5,6)", "grey", "grey", "red"))
+    assert out.count(">UAV 1<") == 1 and "UAV 1 (2)" not in out and out.count(">team window<") == 1
+    assert "&lt;b&gt;" in out and "<b>" not in out
+
+
 def test_surveillance_plot_data_validates_shapes():
     a = np.round(np.arange(0.1, 1.0, 0.1), 1)
     pdata = geo.surveillance_plot_data(a, {"all": a * 2, "healthy": a * 3})
