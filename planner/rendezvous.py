@@ -93,6 +93,7 @@ class RendezvousPlan:
     candidates: tuple[TeamCandidate, ...]
     situation: tuple[VehicleState, ...]
     coordination: dict[int, CoordinationFunction] = field(default_factory=dict, repr=False)
+    decided_by: str | None = None  # allocation only: "dominance" (3.19 ETA) | "mission-cost" (3.20 ETA)
 
     def assignment(self, vid: int) -> Assignment:
         for a in self.assignments:
@@ -215,6 +216,7 @@ class RendezvousPlanner:
             ev = evaluate_team(funcs, ids, lam=self.lam)
             team, eta, team_cost, mission_cost = ev.members, ev.eta_team_s, ev.team_cost, None
             evals = (ev,)
+            decided_by = None
         else:
             alloc = allocate(funcs, lam=self.lam, tau=self.scenario.planner.tau, method=self.allocation,
                              rule=self.allocation_rule)
@@ -222,6 +224,7 @@ class RendezvousPlanner:
             team, eta, team_cost, mission_cost = ev.members, alloc.eta_s, alloc.team_cost, ev.mission_cost
             evals = alloc.candidates
             window = ev.windows_s
+            decided_by = alloc.decided_by
         if candidates_k > 0:
             evals = evals[:candidates_k]
         assignments = []
@@ -242,7 +245,7 @@ class RendezvousPlanner:
             team_windows_s=tuple(window),
             candidates=tuple(TeamCandidate(e.members, e.windows_s, e.eta_team_s, e.team_cost, e.eta_mission_s,
                                            e.mission_cost) for e in evals),
-            situation=tuple(states), coordination=funcs)
+            situation=tuple(states), coordination=funcs, decided_by=decided_by)
 
 
 def plan_to_json(plan: RendezvousPlan, scenario: Scenario) -> dict:

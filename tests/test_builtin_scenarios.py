@@ -93,7 +93,7 @@ def test_thesis_multi_decisions(scen, planners, method):
     # one has the lower team cost (3.19), the other the earlier ETA: a trade-off ...
     assert a.team_cost < b.team_cost and b.eta_team_s < a.eta_team_s
     # ... and the mission cost (3.20) decides: the chosen pair flies its 3.20 optimum
-    assert a.mission_cost < b.mission_cost
+    assert a.mission_cost < b.mission_cost and p2.decided_by == "mission-cost"
     assert p2.eta_s == a.eta_mission_s and p2.mission_cost == a.mission_cost
     for x in p2.assignments:
         assert 89.0 - 1e-9 <= x.v_mps <= 110.0 + 1e-9

@@ -114,6 +114,7 @@ def test_no_common_window_runs_allocation(planners, scenario):
     c = p.candidates[0]
     # a single candidate dominates trivially: flown at its least-team-cost ETA (3.19)
     assert p.eta_s == c.eta_team_s and p.team_cost == pytest.approx(c.team_cost, rel=1e-12)
+    assert p.decided_by == "dominance"
     assert p.arrival_t_s == 300.0 + p.eta_s
     assert [a.id for a in p.assignments] == [1, 2] and set(p.bands) == {1, 2, 3}
 
