@@ -18,7 +18,6 @@ import socket
 import threading
 import time
 
-import numpy as np
 import pymap3d
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 

@@ -1,7 +1,6 @@
 """mavlink_sim.vehicle / endpoint: whatever well-framed message a peer sends, the vehicle
 neither raises nor ends up with an invalid mission or a non-finite state (SPEC 10)."""
 
-import math
 import struct
 
 import numpy as np

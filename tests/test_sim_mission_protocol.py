@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from mavlink_sim.mission_protocol import MissionItem, UploadState, VehicleMissionProtocol
+from mavlink_sim.mission_protocol import UploadState, VehicleMissionProtocol
 
 GCS = (255, 190)
 M = mavlink
