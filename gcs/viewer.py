@@ -82,7 +82,7 @@ LAYERS: dict[str, tuple[str, bool]] = {
 
 _PATH_KINDS = ("planned", "candidate")
 _STATE_KEYS = ("x_km", "y_km", "alt_m", "heading_rad")
-_EVENT_LINES = 14  # event-log lines shown in the panel (all are kept in .events)
+_EVENT_LINES = 8  # event-log lines shown in the panel (all are kept in .events)
 
 # Heights (km) of the flat layers, so they do not z-fight.
 _Z_AREA_FILL = -0.02
@@ -655,8 +655,9 @@ class MissionViewer:
                                                             side="double", opacity=0.45,
                                                             cast_shadow=False, receive_shadow=False))
             self._lines("/region/outline", geo.polygon_segments(region, z_km=_Z_REGION), (200, 140, 20), px=2.0)
-            rc = region.mean(axis=0)
-            self._label("/region/label", "border region", (rc[0], rc[1], _Z_REGION))
+            # Above the region's north edge, clear of the lanes and vehicle labels inside it.
+            self._label("/region/label", "border region",
+                        (float(region[:, 0].mean()), float(region[:, 1].max()) + 0.2 * step, _Z_REGION))
 
         # Camera: from the south, looking down on the whole box.
         cam = self._server.initial_camera
@@ -775,14 +776,14 @@ class MissionViewer:
             g["fault_k"] = gui.add_number("Fault: k", 0.5, min=0.05, max=1.0, step=0.005,
                                           hint="loss-of-effectiveness k: v_max = k * nominal")
             g["fault_button"] = gui.add_button("Inject fault", color="red", disabled=True)
-        g["plots"] = gui.add_folder("Plots", order=2)
-        with gui.add_folder("Layers", order=3, expand_by_default=True):
+        with gui.add_folder("Event log", order=2):
+            g["events"] = gui.add_markdown("_no events yet_")
+        g["plots"] = gui.add_folder("Plots", order=3)
+        with gui.add_folder("Layers", order=4, expand_by_default=True):
             for key, (label, on) in LAYERS.items():
                 cb = gui.add_checkbox(label, on)
                 cb.on_update(self._layer_callback(key))
                 g[f"layer_{key}"] = cb
-        with gui.add_folder("Event log", order=4):
-            g["events"] = gui.add_markdown("_no events yet_")
 
         g["pause"].on_click(self._on_pause_click)
         g["speedup"].on_click(self._on_speedup_click)
