@@ -393,16 +393,19 @@ class FlightExecutive:
     async def _fly_plan(self, plan: RendezvousPlan, *, start: bool) -> None:
         """Upload the strike missions of the plan's team (and region missions of the dropped)."""
         missions: dict[int, tuple] = {}
+        arrival_t_s = self._flyable_arrival(plan)
         for a in plan.assignments:
             v = self.vehicles[a.id]
             wps = np.asarray(a.waypoints_km, dtype=float)
             items = mi.strike_mission(wps, origin=self.scenario.origin, altitude_m=v.altitude_m,
                                       airspeed_mps=a.v_mps)
+            # the target is reached on the spot (1 m), so its MISSION_ITEM_REACHED times the arrival
+            items = items[:-1] + (dataclasses.replace(items[-1], param2=1.0),)
             missions[v.sysid] = items
             v.waypoints_km = wps[1:]
             v.first_wp_seq = 1
             v.last_wp_seq = len(items) - 1
-            v.arrival_t_s = plan.arrival_t_s
+            v.arrival_t_s = arrival_t_s
             v.v_cmd_mps = a.v_mps
             v.phase = Phase.STRIKE
         for vid in plan.dropped:
@@ -427,6 +430,36 @@ class FlightExecutive:
                 if st.mission_state not in (None, 3):  # 3 = MISSION_STATE_ACTIVE
                     await self.client.start_mission(s)
         return reports
+
+    def _flyable_arrival(self, plan: RendezvousPlan) -> float:
+        """The team's arrival time, moved later when a member cannot make the planned one.
+
+        The planner (thesis eq. 3.15) assumes T = L / v on the straight-leg path; a fixed wing
+        also loses time in its turns (:func:`turn_loss_km`).  A member planned at (or near) its
+        v_max would then arrive late alone; instead the whole team aims at the earliest time that
+        member can make, if every other member can still slow down to it (v >= v_min).
+        """
+        t = plan.arrival_t_s
+        need, slow_ok = [], True
+        for a in plan.assignments:
+            v = self.vehicles[a.id]
+            st = self.client.state(v.sysid)
+            psi = None if st.heading_deg is None else math.pi / 2 - math.radians(st.heading_deg)
+            r_km = v.v_max_mps / math.radians(self.config.turn_rate_dps) / 1000.0
+            d_km = remaining_path_km(a.waypoints_km[0], a.waypoints_km[1:], 0, turn_radius_km=r_km, heading_rad=psi)
+            need.append((plan.t_s + 1000.0 * d_km / v.v_max_mps, d_km, v))
+        latest = max(n[0] for n in need)
+        if latest <= t:
+            return t
+        for _, d_km, v in need:
+            if 1000.0 * d_km / (latest - plan.t_s) < v.v_min_mps:
+                slow_ok = False
+        if not slow_ok:
+            return t
+        self.say(f"arrival moved from t={t:.2f} s to t={latest:.2f} s: turns make the planned time unflyable "
+                 f"for the team's slowest member", plan.t_s)
+        self.record.flown_arrival(latest)
+        return latest
 
     async def _start(self, v: _Vehicle) -> None:
         """MAV_CMD_MISSION_START. The mission clock's zero is the vehicle's SYSTEM_TIME asked for
@@ -499,24 +532,26 @@ class FlightExecutive:
                     await self.client.start_mission(v.sysid)
 
     async def _on_limits(self, v: _Vehicle, ev: LimitsChanged) -> None:
-        old = (v.v_min_mps, v.v_max_mps, v.sensor_m)
+        """A vehicle's speed-limit / sensor-range parameters changed: a fault (SPEC 6.4)."""
         self._limits(v)
-        new = (v.v_min_mps, v.v_max_mps, v.sensor_m)
-        if new == old or v.t0_boot_s is None:
+        old, new = ev.previous, ev.limits
+        if v.t0_boot_s is None or old is None:
             return
         t_s = self.mission_time(v, ev.time_boot_s)
-        if new[1] != old[1] or new[0] != old[0]:
-            k = v.v_max_mps / v.v_max_nominal_mps
+        speed_changed = (old.v_max_mps, old.v_min_mps) != (new.v_max_mps, new.v_min_mps) \
+            and None not in (old.v_max_mps, new.v_max_mps)
+        if speed_changed:
+            k = new.v_max_mps / v.v_max_nominal_mps
             self.record.fault(t_s, v.id, "actuator", k)
-            self.say(f"FAULT UAV{v.id}: loss of effectiveness k={k:.3f}, v_max {old[1]:.1f} -> "
-                     f"{v.v_max_mps:.1f} m/s", t_s)
-        if new[2] != old[2]:
-            m = v.sensor_m / v.sensor_nominal_m
+            self.say(f"FAULT UAV{v.id}: loss of effectiveness k={k:.3f}, v_max {old.v_max_mps:.1f} -> "
+                     f"{new.v_max_mps:.1f} m/s", t_s)
+        if None not in (old.sensor_range_m, new.sensor_range_m) and old.sensor_range_m != new.sensor_range_m:
+            m = new.sensor_range_m / v.sensor_nominal_m
             self.record.fault(t_s, v.id, "sensor", m)
-            self.say(f"FAULT UAV{v.id}: sensor range {old[2]:.0f} -> {v.sensor_m:.0f} m (x{m:.3f})", t_s)
-        if not self._strike_done and any(x.phase == Phase.STRIKE for x in self.vehicles.values()):
-            if v.phase == Phase.STRIKE or new[1] != old[1]:
-                self._replan_reasons.append(("fault", v.id, ev.time_boot_s))
+            self.say(f"FAULT UAV{v.id}: sensor range {old.sensor_range_m:.0f} -> {new.sensor_range_m:.0f} m "
+                     f"(x{m:.3f})", t_s)
+        if speed_changed and not self._strike_done and v.phase in (Phase.STRIKE, Phase.WAITING):
+            self._replan_reasons.append(("fault", v.id, ev.time_boot_s))
 
     def _on_reached(self, v: _Vehicle, ev: MissionItemReached) -> None:
         t_s = self.mission_time(v, ev.time_boot_s)
@@ -525,7 +560,7 @@ class FlightExecutive:
         if v.phase == Phase.STRIKE and v.last_wp_seq is not None and ev.seq == v.last_wp_seq:
             v.phase = Phase.ARRIVED
             self.record.arrival(v.id, t_s)
-            plan_t = self.plan.arrival_t_s if self.plan else float("nan")
+            plan_t = v.arrival_t_s if v.arrival_t_s is not None else float("nan")
             self.say(f"UAV{v.id} at the target (planned t={plan_t:.2f} s, error {t_s - plan_t:+.2f} s)", t_s)
             self._check_phase_end()
         elif v.phase == Phase.SURVEY and v.survey_last_seq is not None and ev.seq == v.survey_last_seq:
@@ -561,6 +596,11 @@ class FlightExecutive:
         if self._strike_done:
             return
         fault_boots = [r for r in reasons if r[2] is not None]
+        if self.plan is not None and all(r[0] == "fault" for r in reasons):
+            planned = {s.id: (s.v_min_mps, s.v_max_mps) for s in self.plan.situation}
+            if all(planned.get(r[1]) == (self.vehicles[r[1]].v_min_mps, self.vehicles[r[1]].v_max_mps)
+                   for r in reasons):
+                return  # the plan in force already used these limits (simultaneous faults)
         reason = reasons[0][0]
         await self._replan(reason, fault_boots[0] if fault_boots else None)
 
@@ -591,9 +631,14 @@ class FlightExecutive:
     # ------------------------------------------------------------------ speed control
 
     async def _control_loop(self) -> None:
+        """Re-issue DO_CHANGE_SPEED so each strike vehicle flies its remaining path (with its turn
+        losses) in the time left to the team's arrival; when a member can no longer make that time
+        even at v_max, the whole team's arrival time moves to the earliest it can make (so the
+        members still arrive together rather than one of them late)."""
         while True:
             await asyncio.sleep(self.config.control_period_s)
             now = self.clock()
+            todo = []
             for v in self.vehicles.values():
                 self._sample_track(v)
                 if v.phase != Phase.STRIKE or v.waypoints_km is None or v.arrival_t_s is None:
@@ -606,9 +651,27 @@ class FlightExecutive:
                 t_s = self.mission_time(v, st.time_boot_s)
                 if t_s is None:
                     continue
+                psi = None if st.heading_deg is None else math.pi / 2 - math.radians(st.heading_deg)
+                todo.append((v, st, t_s, psi))
+            # earliest arrival each member can still make at its v_max
+            earliest = []
+            for v, st, t_s, psi in todo:
+                r_km = v.v_max_mps / math.radians(self.config.turn_rate_dps) / 1000.0
+                d_km = remaining_path_km(st.position.xy_km, v.waypoints_km, st.mission_seq - v.first_wp_seq,
+                                         turn_radius_km=r_km, heading_rad=psi)
+                if v.arrival_t_s - t_s > 2.0 and d_km > 0.2:
+                    earliest.append(t_s + 1000.0 * d_km / v.v_max_mps)
+            if earliest and todo:
+                target = todo[0][0].arrival_t_s
+                late = max(earliest)
+                if late > target + 0.05:
+                    for v, *_ in todo:
+                        v.arrival_t_s = late
+                    self.record.flown_arrival(late)
+            for v, st, t_s, psi in todo:
                 left = v.arrival_t_s - t_s
                 cmd = v.v_cmd_mps or v.v_max_mps
-                psi = None if st.heading_deg is None else math.pi / 2 - math.radians(st.heading_deg)
+                d_km = 0.0
                 for _ in range(3):  # the turn radius depends on the speed being solved for
                     r_km = cmd / math.radians(self.config.turn_rate_dps) / 1000.0
                     d_km = remaining_path_km(st.position.xy_km, v.waypoints_km, st.mission_seq - v.first_wp_seq,

@@ -59,8 +59,13 @@ class MissionRecord:
                            for c in plan.candidates],
             "situation": [{"id": s.id, "position_km": list(s.position_km), "v_min_mps": s.v_min_mps,
                            "v_max_mps": s.v_max_mps} for s in plan.situation],
-            "plan_ms": plan_ms,
+            "plan_ms": plan_ms, "flown_arrival_t_s": plan.arrival_t_s,
         })
+
+    def flown_arrival(self, t_s: float) -> None:
+        """The executive aims at a later arrival than the last plan's (turn losses)."""
+        if self.plans:
+            self.plans[-1]["flown_arrival_t_s"] = float(t_s)
 
     def drop(self, vid: int) -> None:
         if vid not in self.dropped:
@@ -145,7 +150,7 @@ class MissionRecord:
             at = Table(title="arrivals at the target")
             at.add_column("vehicle")
             at.add_column("t (s)")
-            planned = self.plans[-1]["arrival_t_s"] if self.plans else float("nan")
+            planned = self.plans[-1]["flown_arrival_t_s"] if self.plans else float("nan")
             at.add_column("error vs plan (s)")
             for vid, ts in sorted(self.arrivals.items()):
                 at.add_row(f"UAV{vid}", f"{ts:.3f}", f"{ts - planned:+.3f}")

@@ -138,8 +138,9 @@ def test_thesis_arrival_spread(thesis_flight):
     spread = max(arrivals.values()) - min(arrivals.values())
     assert spread < 1.0, f"arrival spread {spread:.3f} s"
     assert report["arrival_spread_s"] == pytest.approx(spread)
-    for t in arrivals.values():  # and at the planned rendezvous time
-        assert t == pytest.approx(final["arrival_t_s"], abs=2.0)
+    for t in arrivals.values():  # and at the planned rendezvous time (moved later only for turn losses)
+        assert t == pytest.approx(final["flown_arrival_t_s"], abs=2.0)
+    assert final["arrival_t_s"] <= final["flown_arrival_t_s"] <= final["arrival_t_s"] + 0.05 * final["eta_s"]
 
 
 def test_thesis_dropped_vehicle_flies_to_region(thesis_flight):
@@ -180,9 +181,10 @@ def test_thesis_tlog_has_every_upload(thesis_flight):
     # the surveillance lanes: the last upload of each member ends with a loiter (NAV_LOITER_UNLIM = 17)
     for vid in report["surveillance"]["members"]:
         last = ups[sysid[vid]][-1]
-        assert last[-1][0] == 17
-        assert len(last) == 1 + len(next(v for v in report["surveillance"]["vehicles"] if v["id"] == vid)
-                                    ["waypoints_km"]) + 1
+        assert last[0][0] == 178 and last[-1][0] == 17
+        n_pass = len(next(v for v in report["surveillance"]["vehicles"] if v["id"] == vid)["waypoints_km"]) // 2
+        n_wp = sum(1 for it in last if it[0] == 16)  # pass ends plus the turn-arc points between passes
+        assert n_wp in {2 * n_pass + a * (n_pass - 1) for a in (0, 2, 4)}
 
 
 def test_thesis_multi_lambda_choice(tmp_path):
