@@ -68,7 +68,7 @@ VEHICLE_COLOURS: tuple[tuple[int, int, int], ...] = (
     (188, 189, 34),
 )
 #: Speed-up buttons of the GUI panel (simulated seconds per wall second).
-SPEEDUP_PRESETS: tuple[float, ...] = (1.0, 10.0, 100.0, 300.0, 1000.0)
+SPEEDUP_PRESETS: tuple[float, ...] = (1.0, 10.0, 100.0, 1000.0)
 #: Layer toggles: name -> (checkbox label, visible by default).
 LAYERS: dict[str, tuple[str, bool]] = {
     "paths": ("Planned paths", True),
