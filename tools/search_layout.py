@@ -228,7 +228,7 @@ def margins(plans, multi: bool) -> list[tuple[str, float]]:
             add("overlap 1-2", -_gap(f[1].arrival_set, f[2].arrival_set) / 25.0)
             add("overlap 2-3", -_gap(f[2].arrival_set, f[3].arrival_set) / 25.0)
             a, b = cands[(1, 2)], cands[(2, 3)]
-            dc = (b.team_cost - a.team_cost) / min(a.team_cost, b.team_cost) / 0.01
+            dc = (b.team_cost - a.team_cost) / min(a.team_cost, b.team_cost) / 0.06
             de = (a.eta_team_s - b.eta_team_s) / 25.0
             # trade-off: signs of dc and de agree (the cheaper pair is the later one)
             sgn = 1.0 if de >= 0 else -1.0
@@ -328,8 +328,9 @@ def evaluate(lay, methods=("exact",)) -> tuple[float, dict]:
     return total, detail
 
 
-def evaluate_robust(lay, n: int = 4, methods=("exact",)) -> tuple[float, dict]:
-    """Mean score over the nominal rollout and ``n`` fixed perturbed ones (deterministic)."""
+def evaluate_robust(lay, n: int = 4, methods=("exact",), n_multi: int | None = None) -> tuple[float, dict]:
+    """Mean score over the nominal rollout and ``n`` (``n_multi`` for thesis-multi) fixed
+    perturbed ones (deterministic)."""
     radars, bases, target = lay
     total = 0.0
     worst: dict[str, float] = {}
@@ -342,7 +343,7 @@ def evaluate_robust(lay, n: int = 4, methods=("exact",)) -> tuple[float, dict]:
                 planner = RendezvousPlanner(s, method=method)
             except ValueError as exc:
                 return -100.0, {"error": str(exc)}
-            for k in range(n + 1):
+            for k in range((n if not multi or n_multi is None else n_multi) + 1):
                 if k == 0:
                     plans = rollout(s, planner=planner)
                 else:
@@ -350,12 +351,12 @@ def evaluate_robust(lay, n: int = 4, methods=("exact",)) -> tuple[float, dict]:
                     plans = rollout(s, planner=planner, rng=rng, start_jitter_km=1.0, replan_jitter_km=1.0,
                                     fault_jitter_s=5.0, replan_delay_s=float(rng.uniform(0, 3)))
                 ms = margins(plans, multi)
-                total += score_of(ms, multi)
+                total += score_of(ms, multi) / (N_CONDITIONS[multi])
                 count += 1
                 for name, v in ms:
                     key = ("M" if multi else "S") + ":" + name
                     worst[key] = min(worst.get(key, np.inf), round(v, 2))
-    return total / count * 2, worst
+    return total / count * 17.0, worst
 
 
 def mutate(lay, rng):
@@ -375,11 +376,11 @@ def mutate(lay, rng):
     return radars.round(3), bases.round(2), target.round(2)
 
 
-def climb(lay, iters: int, seed: int, methods=("exact",), log=print, robust_n: int = 0):
+def climb(lay, iters: int, seed: int, methods=("exact",), log=print, robust_n: int = 0, robust_multi: int | None = None):
     rng = np.random.default_rng(seed)
 
     def ev(x):
-        return evaluate_robust(x, robust_n, methods) if robust_n else evaluate(x, methods)
+        return evaluate_robust(x, robust_n, methods, robust_multi) if robust_n else evaluate(x, methods)
 
     best, detail = ev(lay)
     for it in range(iters):
