@@ -183,7 +183,8 @@ def thesis_bands(solver: TreeSolver, join: Join, v_min_mps: float, v_max_mps: fl
 
 def augmented_csr(graph: ThreatGraph, joins: list[Join], w_exposure: float, w_length: float) -> csr_array:
     """The graph with each join's position as an extra node (index n_nodes + i): for
-    all-pairs (Floyd-Warshall) and Yen, which need the start inside the graph."""
+    all-pairs (Floyd-Warshall) and Yen, which need the start inside the graph.  Join edges
+    are directed out of the start, so no path can pass through another vehicle's start."""
     n = graph.n_nodes
     base = graph.csr(w_exposure, w_length).tocoo()
     rows, cols, data = [base.row], [base.col], [base.data]
@@ -191,9 +192,9 @@ def augmented_csr(graph: ThreatGraph, joins: list[Join], w_exposure: float, w_le
         w = w_exposure * j.exposure + w_length * j.length_km
         ok = np.isfinite(w)
         s = np.full(ok.sum(), n + i)
-        rows += [s, j.nodes[ok]]
-        cols += [j.nodes[ok], s]
-        data += [w[ok], w[ok]]
+        rows.append(s)
+        cols.append(j.nodes[ok])
+        data.append(w[ok])
     m = n + len(joins)
     g = csr_array((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m))
     g.indices = g.indices.astype(np.int32)  # csgraph.yen wants 32-bit indices
