@@ -205,14 +205,14 @@ def margins(plans, multi: bool) -> list[tuple[str, float]]:
             worst = max(_gap(f[i].arrival_set, f[j].arrival_set) for i, j in ((1, 2), (1, 3), (2, 3)))
             add("t=100 window", -max(worst, 0.0) / 25.0 - 0.01)
         w = [b - a for a, b in p1.team_windows_s if a <= p1.eta_s <= b][0]
-        add("t=100 window", w / 25.0)
+        add("t=100 window", w / 35.0)
         v = {a.id: a.v_mps for a in p1.assignments}
         add("v1 t=100 > 110", (v[1] - 110.0) / 4.0)
         if len(plans) < 3:
             add("plans", -1.0)
         p2 = plans[2]
         f = p2.coordination
-        add("gap 1-3", _gap(f[1].arrival_set, f[3].arrival_set) / 25.0)
+        add("gap 1-3", _gap(f[1].arrival_set, f[3].arrival_set) / 40.0)
         cands = {c.members: c for c in p2.candidates}
         if not multi:
             if (2, 3) not in cands:
