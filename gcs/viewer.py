@@ -187,6 +187,7 @@ class MissionViewer:
         self._frame: geo.SceneFrame | None = None
         self._trails: dict[int, _Trail] = {}
         self._markers_made: set[int] = set()
+        self._drawn: dict[int, tuple] = {}  # vid -> (position, wxyz) last sent
         self._last_trail_push = 0.0
         self._gui: dict[str, Any] = {}
         self._paused_shown = False
@@ -593,6 +594,7 @@ class MissionViewer:
             self._server.scene.remove_by_name(name)
         self._trails.clear()
         self._markers_made.clear()
+        self._drawn.clear()
         self._colours = dict(cols)
         self._vehicle_ids = list(ids)
         self._altitude_km = dict(alts)
@@ -739,10 +741,11 @@ class MissionViewer:
             self._lines(f"{name}/stalk", stalk, _lighter(col, 0.4), px=1.0)
             self._label(f"{name}/label", f"UAV {vid}", (0.0, 0.0, 0.3 * self._marker_size()))
             self._markers_made.add(vid)
-        else:
+        elif self._drawn.get(vid) != (pos, wxyz):  # unchanged (paused, loitering): send nothing
             h = self._nodes[name]
             h.position = pos
             h.wxyz = wxyz
+        self._drawn[vid] = (pos, wxyz)
         tr = self._trails.setdefault(vid, _Trail(points_km=[]))
         p = (st.x_km, st.y_km, z)
         if not tr.points_km or math.dist(tr.points_km[-1], p) > 1e-3 * self._marker_size():
