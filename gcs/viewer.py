@@ -46,7 +46,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -105,8 +105,7 @@ def _fmt(x: float | None, spec: str, unit: str = "") -> str:
     return f"{x:{spec}}{unit}"
 
 
-@dataclass(frozen=True)
-class _VehicleState:
+class _VehicleState(NamedTuple):  # a NamedTuple: cheap to build at MAVLink rates
     x_km: float
     y_km: float
     alt_m: float
@@ -388,16 +387,17 @@ class MissionViewer:
         appends the trails itself.
         """
         parsed: dict[int, _VehicleState] = {}
+        isfinite = math.isfinite
         for vid, s in states.items():
             try:
-                vals = [float(s[k]) for k in _STATE_KEYS]
+                x, y, alt, hdg = float(s["x_km"]), float(s["y_km"]), float(s["alt_m"]), float(s["heading_rad"])
             except KeyError as exc:
                 raise ValueError(f"update_vehicles[{vid}]: missing key {exc.args[0]!r}; "
                                  f"expected {', '.join(_STATE_KEYS)} (+ speed_mps)") from None
-            if not all(math.isfinite(v) for v in vals):
-                raise ValueError(f"update_vehicles[{vid}]: expected finite values, got {vals}")
+            if not (isfinite(x) and isfinite(y) and isfinite(alt) and isfinite(hdg)):
+                raise ValueError(f"update_vehicles[{vid}]: expected finite values, got {(x, y, alt, hdg)}")
             sp = s.get("speed_mps")
-            parsed[int(vid)] = _VehicleState(*vals, speed_mps=None if sp is None else float(sp))
+            parsed[int(vid)] = _VehicleState(x, y, alt, hdg, None if sp is None else float(sp))
         with self._wake:
             self._pending_states.update(parsed)
 
@@ -817,7 +817,7 @@ class MissionViewer:
     def _on_pause_click(self, event) -> None:
         want = not self._paused_shown
         self._paused_shown = want
-        self._gui["pause"].label = "Resume" if want else "Pause"
+        self._submit(lambda: setattr(self._gui["pause"], "label", "Resume" if want else "Pause"))
         self._call(self._on_pause, want)
 
     def _on_speedup_click(self, event) -> None:

@@ -321,6 +321,22 @@ def test_update_vehicles_is_cheap_and_rate_limited():
         assert marker.position[0] == pytest.approx(1.0 + 0.001 * (n - 1), abs=1e-6)  # latest wins
 
 
+def test_set_scene_again_resets_the_view():
+    with MissionViewer(port=0) as v:
+        _feed(v)
+        assert "/vehicles/3/path" in v.node_names()
+        v.set_scene(area_km=[[0, 0], [10, 0], [10, 10], [0, 10]], radars_km=np.zeros((0, 2)),
+                    radar_range_km=1.0, target_km=[9, 9], bases_km={7: [1, 1]}, vehicle_ids=[7])
+        v.set_paths({7: [[1, 1], [5, 2], [9, 9]]})
+        assert v.flush(10.0)
+        names = v.node_names()
+        assert not any(n.startswith(("/vehicles/1", "/vehicles/2", "/vehicles/3", "/radars", "/voronoi",
+                                     "/region", "/bases/1")) for n in names), names
+        for gone in ("/vehicles/1/path", "/vehicles/3/marker", "/radars/sites", "/region/fill"):
+            assert v.server.scene.get_handle_by_name(gone) is None, gone
+        assert {"/vehicles/7/path", "/bases/7", "/target", "/area/outline"} <= set(names)
+
+
 def _port_accepts(port: int) -> bool:
     with socket.socket() as s:
         s.settimeout(0.5)
