@@ -94,6 +94,10 @@ class ExecutiveConfig:
     # after its strip (and at least one turn radius), so the vehicle is on the pass line inside it
     turn_rate_dps: float = 18.0  # assumed vehicle turn rate, for turn radius R = v / rate of the lane route
     max_mission_items: int = 1000
+    skip_behind_radii: float = 6.0  # re-planned path vertices behind the vehicle within this many turn radii
+    # are not flown back to (a fixed wing would loop); see FlightExecutive._skip_behind
+    replan_when_late_s: float = 3.0  # re-plan when a member cannot make the team's time by this much
+    fault_debounce_s: float = 0.03  # wall: faults reported within this of each other share one re-plan
 
 
 # --------------------------------------------------------------------------- pure helpers
@@ -127,7 +131,9 @@ def remaining_path_km(position_km, waypoints_km: np.ndarray, next_index: int, *,
         h = np.arctan2(legs[:, 1], legs[:, 0])
         phi = np.angle(np.exp(1j * np.diff(h)))
         d += float(np.sum(turn_loss_km(phi, turn_radius_km)))
-    if turn_radius_km > 0 and heading_rad is not None and len(legs) and np.hypot(*legs[0]) > 0:
+    # the turn onto the first leg, unless the waypoint is so close that the bearing to it says
+    # nothing about the turn still to fly (the vehicle is passing beside it)
+    if turn_radius_km > 0 and heading_rad is not None and len(legs) and np.hypot(*legs[0]) > 2 * turn_radius_km:
         phi0 = np.angle(np.exp(1j * (np.arctan2(legs[0, 1], legs[0, 0]) - heading_rad)))
         d += float(turn_loss_km(phi0, turn_radius_km))
     return d
@@ -226,6 +232,8 @@ class FlightExecutive:
         self._speedup_now: float | None = None
         self._paused = False
         self._remove_handler = None
+        self._fault_seen_wall: float | None = None
+        self._late_replanned = False
 
     # ------------------------------------------------------------------ output
 
@@ -381,6 +389,7 @@ class FlightExecutive:
 
     def _announce(self, plan: RendezvousPlan, plan_ms: float) -> None:
         self.plan = plan
+        self._late_replanned = False
         self.record.add_plan(plan, plan_ms=plan_ms)
         speeds = ", ".join(f"UAV{a.id} {a.v_mps:.1f} m/s" for a in plan.assignments)
         self.say(f"plan ({plan.reason}): team {list(plan.team)} ETA {plan.eta_s:.2f} s "
@@ -396,7 +405,8 @@ class FlightExecutive:
         arrival_t_s = self._flyable_arrival(plan)
         for a in plan.assignments:
             v = self.vehicles[a.id]
-            wps = np.asarray(a.waypoints_km, dtype=float)
+            wps = self._skip_behind(v, np.asarray(a.waypoints_km, dtype=float), a.v_mps) if not start \
+                else np.asarray(a.waypoints_km, dtype=float)
             items = mi.strike_mission(wps, origin=self.scenario.origin, altitude_m=v.altitude_m,
                                       airspeed_mps=a.v_mps)
             # the target is reached on the spot (1 m), so its MISSION_ITEM_REACHED times the arrival
@@ -430,6 +440,28 @@ class FlightExecutive:
                 if st.mission_state not in (None, 3):  # 3 = MISSION_STATE_ACTIVE
                     await self.client.start_mission(s)
         return reports
+
+    def _skip_behind(self, v: _Vehicle, wps: np.ndarray, v_mps: float) -> np.ndarray:
+        """A re-planned path starts where the vehicle is; its first graph vertex may lie just behind
+        the vehicle (the one it passed). Flying back to it would cost a full loop of a fixed wing,
+        so leading vertices within ``skip_behind_radii`` turn radii and more than 90 deg off the
+        heading are left out: the vehicle joins the path at the next vertex. (The speed control
+        then works on the path actually flown.)"""
+        st = self.client.state(v.sysid)
+        if st.heading_deg is None or len(wps) < 3:
+            return wps
+        psi = math.pi / 2 - math.radians(st.heading_deg)
+        hd = np.array([math.cos(psi), math.sin(psi)])
+        r_km = v_mps / math.radians(self.config.turn_rate_dps) / 1000.0
+        keep = 1
+        while keep < len(wps) - 1:
+            d = wps[keep] - wps[0]
+            dist = float(np.hypot(*d))
+            if dist < self.config.skip_behind_radii * r_km and float(d @ hd) < 0:
+                keep += 1
+                continue
+            break
+        return np.vstack([wps[:1], wps[keep:]])
 
     def _flyable_arrival(self, plan: RendezvousPlan) -> float:
         """The team's arrival time, moved later when a member cannot make the planned one.
@@ -552,6 +584,8 @@ class FlightExecutive:
                      f"(x{m:.3f})", t_s)
         if speed_changed and not self._strike_done and v.phase in (Phase.STRIKE, Phase.WAITING):
             self._replan_reasons.append(("fault", v.id, ev.time_boot_s))
+            if self._fault_seen_wall is None:
+                self._fault_seen_wall = ev.at_s  # GCS clock when the PARAM_VALUE arrived
 
     def _on_reached(self, v: _Vehicle, ev: MissionItemReached) -> None:
         t_s = self.mission_time(v, ev.time_boot_s)
@@ -589,6 +623,9 @@ class FlightExecutive:
     async def _drain_requests(self) -> None:
         if not self._replan_reasons:
             return
+        if (self._fault_seen_wall is not None and any(r[0] == "fault" for r in self._replan_reasons)
+                and self.clock() - self._fault_seen_wall < self.config.fault_debounce_s):
+            return  # let faults of the same instant arrive: one re-plan for all of them
         reasons, self._replan_reasons = self._replan_reasons, []
         if any(r[0] == "surveillance" for r in reasons):
             await self._plan_surveillance()
@@ -627,6 +664,9 @@ class FlightExecutive:
         dt_ms = 1000 * (time.perf_counter() - t_plan)
         self._announce(plan, dt_ms)
         await self._fly_plan(plan, start=False)
+        if self._fault_seen_wall is not None:  # SPEC 11: fault PARAM_VALUE -> all new missions acknowledged
+            self.record.fault_latency_ms.append(1000.0 * (self.clock() - self._fault_seen_wall))
+            self._fault_seen_wall = None
 
     # ------------------------------------------------------------------ speed control
 
@@ -654,20 +694,28 @@ class FlightExecutive:
                 psi = None if st.heading_deg is None else math.pi / 2 - math.radians(st.heading_deg)
                 todo.append((v, st, t_s, psi))
             # earliest arrival each member can still make at its v_max
-            earliest = []
+            earliest, latest = [], []
             for v, st, t_s, psi in todo:
                 r_km = v.v_max_mps / math.radians(self.config.turn_rate_dps) / 1000.0
                 d_km = remaining_path_km(st.position.xy_km, v.waypoints_km, st.mission_seq - v.first_wp_seq,
                                          turn_radius_km=r_km, heading_rad=psi)
                 if v.arrival_t_s - t_s > 2.0 and d_km > 0.2:
                     earliest.append(t_s + 1000.0 * d_km / v.v_max_mps)
-            if earliest and todo:
+                    latest.append(t_s + 1000.0 * d_km / v.v_min_mps)
+            planned = {x.id: x.v_max_mps for x in self.plan.situation} if self.plan is not None else {}
+            current = all(planned.get(v.id) == v.v_max_mps for v, *_ in todo)
+            if earliest and len(earliest) == len(todo) and current and not self._replan_reasons:
                 target = todo[0][0].arrival_t_s
                 late = max(earliest)
-                if late > target + 0.05:
+                if target + 0.05 < late <= min(latest):  # everyone can still make the later time
                     for v, *_ in todo:
                         v.arrival_t_s = late
                     self.record.flown_arrival(late)
+                elif late > target + self.config.replan_when_late_s and not self._late_replanned:
+                    # no common time left for the team as flown: the coordination manager decides
+                    # again from where the vehicles are (once per plan)
+                    self._late_replanned = True
+                    self._replan_reasons.append(("behind-schedule", None, None))
             for v, st, t_s, psi in todo:
                 left = v.arrival_t_s - t_s
                 cmd = v.v_cmd_mps or v.v_max_mps

@@ -37,6 +37,7 @@ class MissionRecord:
     events: list[dict] = field(default_factory=list)
     links: list[dict] = field(default_factory=list)
     upload_latency_ms: list[dict] = field(default_factory=list)
+    fault_latency_ms: list[float] = field(default_factory=list)  # fault PARAM_VALUE -> new missions ACKed
     speed_corrections: int = 0
     start_uncertainty_s: float = 0.0  # half the mission-start round trip, vehicle clock
     tracks: dict[int, list] = field(default_factory=dict)
@@ -114,6 +115,7 @@ class MissionRecord:
             "surveillance": None if self.surveillance is None else
             {**self.surveillance, "finished_t_s": {str(k): v for k, v in self.survey_finished.items()}},
             "events": self.events, "links": self.links, "upload_latency_ms": self.upload_latency_ms,
+            "fault_latency_ms": self.fault_latency_ms,
             "speed_corrections": self.speed_corrections,
             "start_uncertainty_s": self.start_uncertainty_s, "link_stats": self.link_stats,
             "tracks": {str(k): [list(p) for p in v] for k, v in self.tracks.items()},
@@ -129,14 +131,14 @@ class MissionRecord:
         from rich.table import Table
 
         t = Table(title=f"plans ({self.scenario}, method {self.method})")
-        for col in ("t (s)", "reason", "team", "ETA (s)", "arrive t (s)", "team cost", "mission cost",
-                    "speeds (m/s)", "dropped", "plan (ms)"):
+        for col in ("t (s)", "why", "team", "ETA (s)", "at t (s)", "J team", "J (3.20)", "v (m/s)"):
             t.add_column(col)
         for p in self.plans:
-            t.add_row(f"{p['t_s']:.1f}", p["reason"], str(p["team"]), f"{p['eta_s']:.2f}", f"{p['arrival_t_s']:.2f}",
-                      f"{p['team_cost']:.4f}", "-" if p["mission_cost"] is None else f"{p['mission_cost']:.4f}",
-                      ", ".join(f"{v['id']}:{v['v_mps']:.1f}" for v in p["vehicles"]), str(p["dropped"] or "-"),
-                      f"{p['plan_ms']:.1f}")
+            why = p["reason"] + (f" -{','.join(map(str, p['dropped']))}" if p["dropped"] else "")
+            t.add_row(f"{p['t_s']:.1f}", why, ",".join(map(str, p["team"])), f"{p['eta_s']:.2f}",
+                      f"{p['flown_arrival_t_s']:.2f}", f"{p['team_cost']:.4f}",
+                      "-" if p["mission_cost"] is None else f"{p['mission_cost']:.4f}",
+                      " ".join(f"{v['id']}:{v['v_mps']:.1f}" for v in p["vehicles"]))
         console.print(t)
         if self.faults:
             ft = Table(title="faults detected")
@@ -160,14 +162,14 @@ class MissionRecord:
         if self.surveillance is not None:
             s = self.surveillance
             st = Table(title=f"surveillance: team {s['members']} ({s['split']} split, alpha={s['alpha']})")
-            for col in ("vehicle", "v (m/s)", "cost", "fuel", "time (h)", "strip (km)", "D eq.4.4 (km)",
-                        "lanes (km)", "finished t (s)"):
+            for col in ("UAV", "v (m/s)", "J_sm", "J_fuel", "t_s (h)", "strip km", "D (4.4) km", "lanes km",
+                        "done t (s)"):
                 st.add_column(col)
             for v in s["vehicles"]:
                 fin = self.survey_finished.get(v["id"])
-                st.add_row(f"UAV{v['id']}", f"{v['v_mps']:.0f}", f"{v['cost']:.3f}", f"{v['fuel']:.3f}",
+                st.add_row(str(v["id"]), f"{v['v_mps']:.0f}", f"{v['cost']:.3f}", f"{v['fuel']:.3f}",
                            f"{v['time_h']:.3f}", f"{v['strip_length_km']:.2f}", f"{v['distance_km']:.1f}",
-                           f"{v['lane_km']:.1f}", "-" if fin is None else f"{fin:.1f}")
+                           f"{v['lane_km']:.1f}", "-" if fin is None else f"{fin:.0f}")
             console.print(st)
             alt = s.get("alternative")
             console.print(f"team cost {s['team_cost']:.3f}" + (

@@ -109,7 +109,8 @@ def thesis_flight(tmp_path_factory):
 def test_thesis_decisions(thesis_flight):
     report, _, _ = thesis_flight
     scenario = load_scenario("thesis")
-    plans = report["plans"]
+    # the decisions (a "behind-schedule" re-plan may follow one if turns made its time unflyable)
+    plans = [p for p in report["plans"] if p["reason"] != "behind-schedule"]
     assert [p["reason"] for p in plans] == ["initial", "fault", "fault"]
     # (1) healthy plan of all three, some vehicle with two or more bands of different paths
     assert plans[0]["team"] == [1, 2, 3]
@@ -190,8 +191,8 @@ def test_thesis_tlog_has_every_upload(thesis_flight):
 def test_thesis_multi_lambda_choice(tmp_path):
     report, _, _ = fly("thesis-multi", tmp_path, "--speedup", "40", "--no-survey")
     scenario = load_scenario("thesis-multi")
-    p = report["plans"][-1]
-    assert p["reason"] == "fault" and p["t_s"] == pytest.approx(300.0, abs=1.5)
+    p = [p for p in report["plans"] if p["reason"] == "fault"][-1]
+    assert p["t_s"] == pytest.approx(300.0, abs=0.2)
     assert {(f["vehicle"], round(f["value"], 2)) for f in report["faults"][-2:]} == {(1, 0.5), (2, 0.5)}
     cands = [c for c in p["candidates"] if len(c["members"]) == len(p["team"])]
     assert len(cands) >= 2
@@ -202,7 +203,7 @@ def test_thesis_multi_lambda_choice(tmp_path):
     # ... and the lambda-weighted mission cost (3.20) decides what is flown
     best = min(cands, key=lambda c: c["mission_cost"])
     assert p["team"] == best["members"]
-    assert sorted(int(k) for k in report["arrivals"]) == best["members"]
+    assert sorted(int(k) for k in report["arrivals"]) == report["plans"][-1]["team"] == best["members"]
     assert report["arrival_spread_s"] < 1.0
     replan_matches(scenario, p)
 
