@@ -49,6 +49,7 @@ async def run_demo(scenario, args, *, on_ready=None):
             if on_ready is not None:
                 on_ready(client, sim)
         return await fly(scenario, args, listen=f"udpin:127.0.0.1:{port}", strike_speedup=None,
+                         initial_speedup=args.speedup,
                          survey_speedup=args.survey_speedup, signing_key=key, on_ready=ready)
     finally:
         sim.stop()

@@ -68,7 +68,7 @@ def load(args):
 
 
 async def fly(scenario, args, *, listen: str, connect=(), strike_speedup=None, survey_speedup=None,
-              signing_key=None, on_ready=None):
+              signing_key=None, on_ready=None, initial_speedup=None):
     """Run the flight executive on ``scenario`` with a viewer unless ``--no-viewer``; returns the record."""
     from rich.console import Console
 
@@ -88,6 +88,7 @@ async def fly(scenario, args, *, listen: str, connect=(), strike_speedup=None, s
         await client.open()
         stack.push_async_callback(client.close)
         execu = FlightExecutive(client, scenario, cfg, console=console)
+        execu._speedup_now = initial_speedup
         if not args.no_viewer:
             viewer = _start_viewer(scenario, execu, args, loop)
             stack.callback(viewer.stop)

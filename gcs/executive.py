@@ -359,10 +359,14 @@ class FlightExecutive:
             await self.set_speedup(self.config.strike_speedup)
 
     async def set_speedup(self, speedup: float) -> None:
-        """SIM_SPEEDUP on every vehicle (simulators; 0 pauses). Vehicles without it ignore it."""
+        """SIM_SPEEDUP on every vehicle (simulators; 0 pauses), with a step rate SIM_RATE_HZ fit
+        for it (mavlink_sim: 4-5 Hz at 500-1000x). Vehicles without these parameters ignore them."""
         self._speedup_now = speedup
-        await asyncio.gather(*(self._param_set_quiet(v.sysid, "SIM_SPEEDUP", speedup)
-                               for v in self.vehicles.values() if v.phase != Phase.LOST))
+        live = [v for v in self.vehicles.values() if v.phase != Phase.LOST]
+        if speedup > 0:
+            rate = 10.0 if speedup <= 200 else 5.0
+            await asyncio.gather(*(self._param_set_quiet(v.sysid, "SIM_RATE_HZ", rate) for v in live))
+        await asyncio.gather(*(self._param_set_quiet(v.sysid, "SIM_SPEEDUP", speedup) for v in live))
 
     async def _param_set_quiet(self, sysid: int, name: str, value: float) -> None:
         try:
