@@ -359,6 +359,41 @@ def evaluate_robust(lay, n: int = 4, methods=("exact",), n_multi: int | None = N
     return total / count * 17.0, worst
 
 
+def evaluate_pass(lay, n: int = 12, methods=("exact",)) -> tuple[float, dict]:
+    """Robustness objective: number of perturbed rollouts (n fixed ones per scenario and
+    method) whose whole decision sequence holds, plus a small margin term as tie-breaker;
+    the nominal rollout must hold (else a large penalty)."""
+    radars, bases, target = lay
+    passed = 0
+    soft = 0.0
+    worst: dict[str, float] = {}
+    for multi in (False, True):
+        s = parse_scenario(layout_dict("x", radars, bases, target, FAULTS_MULTI if multi else FAULTS))
+        for method in methods:
+            try:
+                planner = RendezvousPlanner(s, method=method)
+            except ValueError as exc:
+                return -100.0, {"error": str(exc)}
+            for k in range(n + 1):
+                if k == 0:
+                    plans = rollout(s, planner=planner)
+                else:
+                    rng = np.random.default_rng(5000 + k)
+                    plans = rollout(s, planner=planner, rng=rng, start_jitter_km=1.0, replan_jitter_km=1.0,
+                                    fault_jitter_s=5.0, replan_delay_s=float(rng.uniform(0, 3)))
+                ms = margins(plans, multi)
+                ok = len(ms) == N_CONDITIONS[multi] and ms[-1][1] > 0
+                if k == 0 and not ok:
+                    return -50.0 + score_of(ms, multi), {"nominal": ms[-1][0]}
+                passed += ok
+                soft += score_of(ms, multi) / N_CONDITIONS[multi]
+                for name, v in ms:
+                    key = ("M" if multi else "S") + ":" + name
+                    worst[key] = min(worst.get(key, np.inf), round(v, 2))
+    worst["passed"] = passed
+    return passed + 0.2 * soft / (2 * len(methods) * (n + 1)), worst
+
+
 def mutate(lay, rng):
     radars, bases, target = (a.copy() for a in lay)
     r = rng.random()
@@ -380,6 +415,8 @@ def climb(lay, iters: int, seed: int, methods=("exact",), log=print, robust_n: i
     rng = np.random.default_rng(seed)
 
     def ev(x):
+        if robust_multi == -1:
+            return evaluate_pass(x, robust_n, methods)
         return evaluate_robust(x, robust_n, methods, robust_multi) if robust_n else evaluate(x, methods)
 
     best, detail = ev(lay)
