@@ -440,11 +440,20 @@ def main(argv=None) -> int:
     ap.add_argument("--climb", type=int, default=1500, help="hill-climb iterations (robust objective)")
     ap.add_argument("--climb-seed", type=int, default=41)
     ap.add_argument("--robust-n", type=int, default=4, help="perturbed rollouts in the climb objective")
+    ap.add_argument("--objective", choices=("margins", "pass"), default="margins",
+                    help="climb on mean capped margins, or on the count of perturbed rollouts that pass")
+    ap.add_argument("--from-toml", default=None, help="start the climb from an existing thesis.toml layout")
     ap.add_argument("--trials", type=int, default=15, help="perturbed rollouts of the final check")
     ap.add_argument("--out-dir", default=None, help="write thesis.toml and thesis-multi.toml here")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    if args.start is None:
+    if args.from_toml:
+        from planner.scenario import load_scenario
+
+        sc = load_scenario(args.from_toml)
+        lay = (sc.radars_km.copy(), np.array([v.base_km for v in sc.vehicles]), sc.target_km.copy())
+        start = args.from_toml
+    elif args.start is None:
         lo, hi = (int(x) for x in args.seeds.split(":"))
         scored = []
         for seed in range(lo, hi):
@@ -457,9 +466,12 @@ def main(argv=None) -> int:
         start = scored[0][1]
     else:
         start = args.start
-    lay = random_layout(start, structured=args.variant)
+    if not args.from_toml:
+        lay = random_layout(start, structured=args.variant)
+    mode = -1 if args.objective == "pass" else None
     for rnd in range(max(1, args.climb // 50)):
-        lay, sc, det = climb(lay, 50, args.climb_seed * 1000 + rnd, log=lambda m: None, robust_n=args.robust_n)
+        lay, sc, det = climb(lay, 50, args.climb_seed * 1000 + rnd, log=lambda m: None, robust_n=args.robust_n,
+                             robust_multi=mode)
         print(f"round {rnd}: score {sc:.3f}, weak margins {({k: v for k, v in det.items() if v < 1})}", flush=True)
     frac, worst = robust(lay, args.trials, seed=7)
     print(f"final: robust fraction {frac:.3f} over {args.trials} perturbed rollouts x 2 scenarios x 2 methods")
