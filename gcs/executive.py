@@ -53,7 +53,7 @@ from gcs.vehicle_client import GcsClient
 from planner.rendezvous import RendezvousPlan, RendezvousPlanner, VehicleState
 from planner.scenario import Scenario
 from planner.lanes import fixed_wing_route
-from planner.surveillance import SurveyVehicle, choose_team
+from planner.surveillance import SurveyVehicle, choose_team, survey_team
 
 __all__ = ["Phase", "ExecutiveConfig", "FlightExecutive", "speed_command", "remaining_path_km", "turn_loss_km",
            "TURN_LOSS_TABLE",
@@ -805,6 +805,11 @@ class FlightExecutive:
                 v.phase = Phase.STANDBY
         if self.viewer is not None:
             self.viewer.set_lanes({vs.id: vs.waypoints_km for vs in chosen.vehicles})
+            self.viewer.set_paths({})
+            try:
+                self._view_surveillance_costs(spec, sv)
+            except ValueError as exc:  # a plot is never worth stopping the mission
+                log.info("surveillance plot: %s", exc)
         await self.client.upload_missions(missions, verify=True)
         for s in missions:
             st = self.client.state(s)
@@ -823,20 +828,40 @@ class FlightExecutive:
     # ------------------------------------------------------------------ viewer
 
     def _view_plan(self, plan: RendezvousPlan) -> None:
-        self.viewer.set_paths({a.id: a.waypoints_km for a in plan.assignments})
+        paths = {a.id: a.waypoints_km for a in plan.assignments}
+        for vid in plan.dropped:  # the dropped vehicles' way to the border region
+            v = self.vehicles[vid]
+            pos = self._position_km(v)
+            if pos is not None and self.scenario.surveillance is not None:
+                to = nearest_points(self.scenario.surveillance.polygon, shapely.Point(pos))[0].coords[0]
+                paths[vid] = np.array([pos, to])
+        self.viewer.set_paths(paths)
         curves = {}
         for vid, f in plan.coordination.items():
             ths, cs = [], []
-            for a, b in f.arrival_set:
+            for a, b in f.arrival_set:  # mission time: the plan's t_s + theta
                 th = np.linspace(a, b, 60)
-                ths += list(th) + [np.nan]
+                ths += list(plan.t_s + th) + [np.nan]
                 cs += list(np.asarray(f(th), dtype=float)) + [np.nan]
             if ths:
                 curves[vid] = (np.asarray(ths), np.asarray(cs))
         try:
-            self.viewer.set_coordination_plot(curves, window_s=plan.team_windows_s, eta_s=plan.eta_s)
+            self.viewer.set_coordination_plot(curves, window_s=[(plan.t_s + a, plan.t_s + b)
+                                                                for a, b in plan.team_windows_s],
+                                              eta_s=plan.arrival_t_s)
         except Exception as exc:  # a plot is never worth stopping the mission
             log.info("coordination plot: %s", exc)
+
+    def _view_surveillance_costs(self, spec, sv) -> None:
+        """Team cost (4.1) vs alpha for the whole team and the healthy-only team."""
+        alphas = [round(0.1 * k, 1) for k in range(1, 10)]
+        teams = {"all": sv, "healthy": [x for x in sv if not x.faulty]}
+        costs = {}
+        for label, members in teams.items():
+            if members and (label == "all" or len(members) < len(sv)):
+                costs[label] = [survey_team(spec.polygon_km, members, alpha=a, split=self.config.split,
+                                            lanes=False).team_cost for a in alphas]
+        self.viewer.set_surveillance_plot(alphas, costs)
 
     def _view_status(self) -> None:
         rows, states = [], {}
