@@ -115,13 +115,15 @@ def test_decisions_hold_under_moderate_perturbations(scen, planners, name, expec
 
 
 @pytest.mark.parametrize("name,expect", [("thesis", SINGLE), ("thesis-multi", MULTI)])
-def test_decisions_mostly_hold_under_full_perturbations(scen, planners, name, expect):
-    """+-1 km / +-5 s / 0-3 s (the brief's figures): the decisions are margins of a few
-    percent in cost and 10-40 s in time, so the largest perturbations can flip one; we
-    require at least 3 of 4 seeded trials to keep the whole sequence (measured: 80-97%)."""
-    rng = np.random.default_rng(2026)
-    hits = [perturbed(scen[name], planners[(name, "exact")], rng, 1.0) == expect for _ in range(16)]
-    assert sum(hits) >= 12, hits
+def test_decisions_hold_under_full_perturbations(scen, planners, name, expect):
+    """Start positions +-1 km, re-plan positions +-1 km, fault times +-5 s, re-plan 0-3 s
+    late (the figures of a real flight).  The decisions rest on margins of a few percent in
+    cost and 10-40 s in time; over 200 fresh seeded rollouts per scenario about 1 in 100 of
+    these largest perturbations flips one (see the TOML header), none of these trials."""
+    for method, trials in (("exact", 12), ("thesis", 4)):
+        rng = np.random.default_rng(2026)
+        for _ in range(trials):
+            assert perturbed(scen[name], planners[(name, method)], rng, 1.0) == expect, method
 
 
 def test_vehicles_thread_the_field(scen, planners):
