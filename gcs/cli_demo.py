@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import asyncio
 import secrets
-import socket
 import sys
 
 from gcs.cli_run import add_common_arguments, fly, load
 from gcs.errors import UsageError
+from gcs.links import free_udp_port
 
 __all__ = ["add_arguments", "run", "run_demo"]
 
@@ -26,10 +26,6 @@ def add_arguments(p) -> None:
     p.add_argument("--gcs-port", type=int, default=0, help="GCS UDP port on 127.0.0.1 (default: a free one)")
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 async def run_demo(scenario, args, *, on_ready=None):
@@ -37,7 +33,7 @@ async def run_demo(scenario, args, *, on_ready=None):
     from gcs.fleet import sim_configs, sim_faults
     from mavlink_sim.simulator import Simulator
 
-    port = args.gcs_port or _free_udp_port()
+    port = args.gcs_port or free_udp_port()
     key = None
     if args.signing:
         key = secrets.token_bytes(32)  # in-process: a fresh key shared by both ends, never printed

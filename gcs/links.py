@@ -28,6 +28,7 @@ codec (``ardupilotmega.MAVLink(None, srcSystem=255, srcComponent=190)``, ``msg.p
 from __future__ import annotations
 
 import asyncio
+import socket
 import hashlib
 import logging
 import time
@@ -81,6 +82,13 @@ def parse_endpoint(text: str) -> Endpoint:
     if not (0 <= port <= 65535) or (parts[0] == "udpout" and port == 0):
         raise ValueError(f"port out of range in {text!r}")
     return Endpoint(parts[0], parts[1], port)
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port on ``host`` that is free right now (the OS picks it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
 
 
 def signing_key_from_passphrase(passphrase: str) -> bytes:

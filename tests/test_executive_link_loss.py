@@ -8,22 +8,17 @@ UAV1 and UAV2 talk to the GCS directly. Real UDP on loopback, the real executive
 from __future__ import annotations
 
 import asyncio
-import socket
 
-import pytest
 
 from gcs.executive import ExecutiveConfig, FlightExecutive
 from gcs.fleet import sim_configs
 from gcs.vehicle_client import GcsClient
+from gcs.links import free_udp_port
 from mavlink_sim.simulator import Simulator
 from planner.scenario import load_scenario
 from udp_relay import LossyRelay
 
 
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_lost_vehicle_is_replanned_around_and_offered_work_again():

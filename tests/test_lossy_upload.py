@@ -18,6 +18,7 @@ from pymavlink import mavutil
 
 from gcs.mission_items import strike_mission, surveillance_mission
 from gcs.vehicle_client import GcsClient
+from gcs.links import free_udp_port as free_port
 from mavlink_sim.config import VehicleConfig
 from mavlink_sim.simulator import Simulator
 from planner.scenario import Origin
@@ -27,12 +28,6 @@ ORIGIN = Origin(45.0, -75.0, 0.0)
 pytestmark = pytest.mark.timeout(180)
 
 
-def free_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def plans():

@@ -4,17 +4,14 @@ over UDP loopback with MAVLink 2 signing end to end (SPEC 9, 10)."""
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 
 import pytest
 
+from gcs.links import free_udp_port
 
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+
 
 
 @pytest.fixture

@@ -8,7 +8,6 @@ file, and vehicles 1 and 3 must be untouched.
 
 import os
 import queue
-import socket
 import subprocess
 import sys
 import threading
@@ -18,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from mavlink_sim import Simulator, VehicleConfig
+from gcs.links import free_udp_port
 
 WPL = """QGC WPL 110
 0\t0\t3\t16\t0.000000\t0.000000\t0.000000\t0.000000\t45.010000\t-75.010000\t1000.000000\t1
@@ -28,12 +28,6 @@ WPL = """QGC WPL 110
 """
 
 
-def free_udp_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def rows(text: str):

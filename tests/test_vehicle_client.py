@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import asyncio
 import math
-import socket
 
 import numpy as np
 import pytest
@@ -19,6 +18,7 @@ from gcs.mission_items import MissionItem, strike_mission, surveillance_mission
 from gcs.mission_transfer import MissionTransferError, TransferResult
 from gcs.telemetry import LimitsChanged, LinkLost, LinkRegained, MissionItemReached, VehicleDiscovered
 from gcs.vehicle_client import CommandError, CommandTimeout, GcsClient, ParamError, VehicleNotFound
+from gcs.links import free_udp_port as free_port
 from mavlink_sim.config import VehicleConfig
 from mavlink_sim.mission_protocol import VehicleMissionProtocol
 from mavlink_sim.simulator import Simulator
@@ -29,12 +29,6 @@ ORIGIN = Origin(45.0, -75.0, 0.0)
 pytestmark = pytest.mark.timeout(120)
 
 
-def free_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def configs(n=3):
