@@ -130,7 +130,7 @@ class RendezvousPlanner:
     def _pieces(self, states, *, solver: str = "dijkstra"):
         """Per vehicle: list of (v_lo, v_hi, PathInfo) pieces of its coordination function."""
         kw = dict(kappa=self.kappa, rho=self.rho)
-        joins = [self.graph.join(s.position_km) for s in states]
+        joins = self.graph.join_many([s.position_km for s in states])
         out: dict[int, list[tuple[float, float, PathInfo]]] = {}
         if self.method == "thesis" and solver == "floyd-warshall":
             bands = thesis_bands_floyd_warshall(self.solver, joins, [(s.v_min_mps, s.v_max_mps) for s in states], **kw)

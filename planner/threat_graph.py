@@ -85,16 +85,31 @@ class ThreatGraph:
 
     def join(self, position_km) -> Join:
         """Joining edges of a free position to its connect_k nearest nodes (target included)."""
-        p = np.asarray(position_km, dtype=float)
-        if p.shape != (2,) or not np.isfinite(p).all():
-            raise ValueError(f"expected a finite position [x, y] in km, got {position_km!r}")
-        d = np.hypot(*(self.vertices_km - p).T)
-        k = min(self.connect_k, len(d))
-        nodes = np.argpartition(d, k - 1)[:k] if k < len(d) else np.arange(len(d))
-        nodes = nodes[np.argsort(d[nodes], kind="stable")]
-        p0 = np.repeat(p[None, :], len(nodes), axis=0)
-        expo = edge_exposure(p0, self.vertices_km[nodes], self.radars_km, self.radar_power)
-        return Join(position_km=p, nodes=nodes.astype(np.intp), length_km=d[nodes], exposure=expo)
+        return self.join_many([position_km])[0]
+
+    def join_many(self, positions_km) -> list[Join]:
+        """:meth:`join` for several positions (M, 2) with one vectorised exposure call."""
+        ps = [np.asarray(p, dtype=float) for p in positions_km]
+        for p, raw in zip(ps, positions_km):
+            if p.shape != (2,) or not np.isfinite(p).all():
+                raise ValueError(f"expected a finite position [x, y] in km, got {raw!r}")
+        picks = []
+        for p in ps:
+            d = np.hypot(*(self.vertices_km - p).T)
+            k = min(self.connect_k, len(d))
+            nodes = np.argpartition(d, k - 1)[:k] if k < len(d) else np.arange(len(d))
+            nodes = nodes[np.argsort(d[nodes], kind="stable")]
+            picks.append((p, nodes.astype(np.intp), d[nodes]))
+        if not picks:
+            return []
+        p0 = np.concatenate([np.repeat(p[None, :], len(n), axis=0) for p, n, _ in picks])
+        p1 = np.concatenate([self.vertices_km[n] for _, n, _ in picks])
+        expo = edge_exposure(p0, p1, self.radars_km, self.radar_power)
+        out, i = [], 0
+        for p, nodes, d in picks:
+            out.append(Join(position_km=p, nodes=nodes, length_km=d, exposure=expo[i:i + len(nodes)]))
+            i += len(nodes)
+        return out
 
 
 def _ridge_segments(vor: Voronoi, n_real: int) -> tuple[np.ndarray, np.ndarray]:
