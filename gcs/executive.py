@@ -836,6 +836,9 @@ class FlightExecutive:
                 to = nearest_points(self.scenario.surveillance.polygon, shapely.Point(pos))[0].coords[0]
                 paths[vid] = np.array([pos, to])
         self.viewer.set_paths(paths)
+        # candidates on demand (layer toggle): every band's best path of every vehicle planned for
+        self.viewer.set_paths({vid: [b.waypoints_km for b in bands] for vid, bands in plan.bands.items() if bands},
+                              kind="candidate")
         curves = {}
         for vid, f in plan.coordination.items():
             ths, cs = [], []
