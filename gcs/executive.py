@@ -887,4 +887,11 @@ class FlightExecutive:
             self.viewer.update_vehicles(states)
         self.viewer.set_status(mission_time_s=self.team_time(), speedup=self._speedup_now or 0.0,
                                paused=self._paused, team=list(self.plan.team) if self.plan else [],
-                               eta_s=self.plan.arrival_t_s if self.plan else None, vehicles=rows)
+                               eta_s=self._team_arrival_t_s(), vehicles=rows)
+
+    def _team_arrival_t_s(self) -> float | None:
+        """The arrival time the strike team is flying to (the plan's, or moved later for turns)."""
+        flying = [v.arrival_t_s for v in self.vehicles.values() if v.phase == Phase.STRIKE and v.arrival_t_s]
+        if flying:
+            return max(flying)
+        return self.plan.arrival_t_s if self.plan is not None else None
