@@ -152,6 +152,19 @@ class _Transfer:
         self.deadline = now + timeout
         return True
 
+    first_step: Step = Step.IDLE
+
+    def _first_message(self):
+        raise NotImplementedError
+
+    def start(self, now: float) -> list:
+        """Begin the transfer: the first message to send (then ``handle`` / ``poll``)."""
+        if self.step is not Step.IDLE:
+            raise RuntimeError("transfer already started")
+        self.step = self.first_step
+        self._progress(now, self.timeout_s)
+        return [self._first_message()]
+
     def _progress(self, now: float, timeout: float) -> None:
         self.retries_done = 0
         self.deadline = now + timeout
@@ -180,6 +193,7 @@ class UploadTransfer(_Transfer):
     """
 
     kind = "upload"
+    first_step = Step.SEND_COUNT
 
     def __init__(self, target_system: int, items: Sequence[MissionItem], target_component: int = 1, *,
                  ack_retries: int | None = None, **kw):
@@ -206,6 +220,9 @@ class UploadTransfer(_Transfer):
         """Every item has been sent at least once (the vehicle may hold the whole mission)."""
         return self._highest_sent == len(self.items) - 1
 
+    def _first_message(self):
+        return self._count()
+
     def _count(self):
         return mavlink.MAVLink_mission_count_message(self.target_system, self.target_component,
                                                      len(self.items), self.mission_type)
@@ -215,12 +232,6 @@ class UploadTransfer(_Transfer):
         self._highest_sent = max(self._highest_sent, seq)
         return self.items[seq].to_message(self.target_system, self.target_component)
 
-    def start(self, now: float) -> list:
-        if self.step is not Step.IDLE:
-            raise RuntimeError("transfer already started")
-        self.step = Step.SEND_COUNT
-        self._progress(now, self.timeout_s)
-        return [self._count()]
 
     def handle(self, msg, now: float) -> list:
         if not self._mine(msg) or self.step is Step.IDLE:
@@ -270,6 +281,7 @@ class DownloadTransfer(_Transfer):
     """Download the mission of ``target_system``; ``items`` holds it after SUCCESS."""
 
     kind = "download"
+    first_step = Step.REQUEST_LIST
 
     def __init__(self, target_system: int, target_component: int = 1, **kw):
         super().__init__(target_system, target_component, **kw)
@@ -282,18 +294,15 @@ class DownloadTransfer(_Transfer):
             raise RuntimeError("download not complete")
         return tuple(self._items)
 
+    def _first_message(self):
+        return self._request_list()
+
     def _request_list(self):
         return mavlink.MAVLink_mission_request_list_message(self.target_system, self.target_component, self.mission_type)
 
     def _request(self, seq: int):
         return mavlink.MAVLink_mission_request_int_message(self.target_system, self.target_component, seq, self.mission_type)
 
-    def start(self, now: float) -> list:
-        if self.step is not Step.IDLE:
-            raise RuntimeError("transfer already started")
-        self.step = Step.REQUEST_LIST
-        self._progress(now, self.timeout_s)
-        return [self._request_list()]
 
     def handle(self, msg, now: float) -> list:
         if not self._mine(msg) or self.step is Step.IDLE:
@@ -344,16 +353,14 @@ class ClearTransfer(_Transfer):
     """MISSION_CLEAR_ALL -> MISSION_ACK."""
 
     kind = "clear"
+    first_step = Step.CLEAR
+
+    def _first_message(self):
+        return self._clear()
 
     def _clear(self):
         return mavlink.MAVLink_mission_clear_all_message(self.target_system, self.target_component, self.mission_type)
 
-    def start(self, now: float) -> list:
-        if self.step is not Step.IDLE:
-            raise RuntimeError("transfer already started")
-        self.step = Step.CLEAR
-        self._progress(now, self.timeout_s)
-        return [self._clear()]
 
     def handle(self, msg, now: float) -> list:
         if not self._mine(msg) or self.step is Step.IDLE or msg.get_type() != "MISSION_ACK":
