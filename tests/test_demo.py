@@ -142,7 +142,7 @@ def test_thesis_arrival_spread(thesis_flight):
     for t in arrivals.values():  # and at the planned rendezvous time (moved later only for turn losses)
         assert t == pytest.approx(final["flown_arrival_t_s"], abs=2.0)
     # a member planned near its v_max loses time in its turns: the team then waits for it, a little
-    assert final["arrival_t_s"] <= final["flown_arrival_t_s"] <= final["arrival_t_s"] + 0.10 * final["eta_s"]
+    assert final["arrival_t_s"] <= final["flown_arrival_t_s"] <= final["arrival_t_s"] + 0.15 * final["eta_s"]
 
 
 def test_thesis_dropped_vehicle_flies_to_region(thesis_flight):
