@@ -49,7 +49,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from gcs import mission_items as mi
 from gcs.report import MissionRecord
 from gcs.telemetry import LimitsChanged, LinkLost, LinkRegained, MissionItemReached
-from gcs.vehicle_client import GcsClient
+from gcs.vehicle_client import FleetUploadError, GcsClient
 from planner.rendezvous import RendezvousPlan, RendezvousPlanner, VehicleState
 from planner.scenario import Scenario
 from planner.lanes import fixed_wing_route
@@ -225,7 +225,6 @@ class FlightExecutive:
         self.by_sysid = {v.sysid: v for v in self.vehicles.values()}
         self.plan: RendezvousPlan | None = None
         self.survey_plan = None
-        self._events: asyncio.Queue = asyncio.Queue()
         self._replan_reasons: list[tuple[str, int | None, float | None]] = []
         self._finished = asyncio.Event()
         self._strike_done = False
@@ -315,11 +314,11 @@ class FlightExecutive:
                 if control.done():
                     control.result()  # re-raise a crash of the control loop
                 try:
-                    await self._handle(await events.get(timeout_s=0.2))
+                    await self._handle_safely(await events.get(timeout_s=0.2))
                 except (asyncio.TimeoutError, TimeoutError):
                     pass
                 while not events.empty():
-                    await self._handle(events.get_nowait())
+                    await self._handle_safely(events.get_nowait())
                 await self._drain_requests()
             self._finish()
             return self.record
@@ -431,19 +430,36 @@ class FlightExecutive:
                 self.record.drop(vid)
                 self.say(f"UAV{vid} dropped from the strike team: to the border region", plan.t_s)
         t0 = self.clock()
-        reports = await self.client.upload_missions(missions, verify=True)
+        done = await self._upload(missions, plan.t_s)
         self.record.upload_latency(plan.reason, 1000 * (self.clock() - t0))
         if start:
+            if set(done) != set(missions):
+                raise ExecutiveError("the initial missions could not be uploaded to every vehicle")
             await asyncio.gather(*(self._start(self.by_sysid[s]) for s in missions))
             self.say("missions uploaded, verified and started", 0.0)
         else:
-            # vehicles already flying AUTO switch to the new mission on acceptance; a vehicle that
-            # is not (e.g. it was holding) is started.
-            for s in missions:
-                st = self.client.state(s)
-                if st.mission_state not in (None, 3):  # 3 = MISSION_STATE_ACTIVE
+            await self._ensure_active(done)
+
+    async def _upload(self, missions: dict, t_s: float | None) -> list[int]:
+        """Concurrent verified uploads; returns the system ids that took their mission. A vehicle
+        that refuses or does not answer keeps the mission in force (reported, never fatal)."""
+        try:
+            await self.client.upload_missions(missions, verify=True)
+            return list(missions)
+        except FleetUploadError as exc:
+            for sysid, err in sorted(exc.errors.items()):
+                self.say(f"mission upload to system {sysid} failed ({err}); it keeps its mission in force", t_s)
+            return [s for s in missions if s not in exc.errors]
+
+    async def _ensure_active(self, sysids) -> None:
+        """Vehicles flying AUTO switch to a new mission on acceptance; one that is not (holding,
+        mission complete) is started."""
+        for s in sysids:
+            if self.client.state(s).mission_state not in (None, mavlink.MISSION_STATE_ACTIVE):
+                try:
                     await self.client.start_mission(s)
-        return reports
+                except Exception as exc:
+                    self.say(f"system {s} did not start its mission: {exc}")
 
     def _skip_behind(self, v: _Vehicle, wps: np.ndarray, v_mps: float) -> np.ndarray:
         """A re-planned path starts where the vehicle is; its first graph vertex may lie just behind
@@ -535,6 +551,16 @@ class FlightExecutive:
 
     # ------------------------------------------------------------------ events
 
+    async def _handle_safely(self, ev) -> None:
+        """What a vehicle reports never stops the mission: a failure handling one event is logged."""
+        try:
+            await self._handle(ev)
+        except (ExecutiveError, asyncio.CancelledError):
+            raise
+        except Exception as exc:
+            log.exception("handling %r", ev)
+            self.say(f"could not handle {type(ev).__name__} from system {getattr(ev, 'sysid', '?')}: {exc}")
+
     async def _handle(self, ev) -> None:
         v = self.by_sysid.get(getattr(ev, "sysid", None))
         if v is None:
@@ -564,8 +590,7 @@ class FlightExecutive:
                     v.phase = Phase.ARRIVED
                 else:
                     v.phase = Phase.STANDBY
-                    await self.client.upload_missions({v.sysid: self._region_mission(v)})
-                    await self.client.start_mission(v.sysid)
+                    await self._ensure_active(await self._upload({v.sysid: self._region_mission(v)}, None))
 
     async def _on_limits(self, v: _Vehicle, ev: LimitsChanged) -> None:
         """A vehicle's speed-limit / sensor-range parameters changed: a fault (SPEC 6.4)."""
@@ -810,11 +835,13 @@ class FlightExecutive:
                 self._view_surveillance_costs(spec, sv)
             except ValueError as exc:  # a plot is never worth stopping the mission
                 log.info("surveillance plot: %s", exc)
-        await self.client.upload_missions(missions, verify=True)
-        for s in missions:
-            st = self.client.state(s)
-            if st.mission_state != 3:
-                await self.client.start_mission(s)
+        done = await self._upload(missions, t_s)
+        for s in set(missions) - set(done):  # no lanes: it cannot take part
+            v = self.by_sysid[s]
+            if v.phase == Phase.SURVEY:
+                v.phase = Phase.STANDBY
+        await self._ensure_active(done)
+        self._check_phase_end()
         if self.config.survey_speedup is not None:
             await self.set_speedup(self.config.survey_speedup)
 
