@@ -689,8 +689,17 @@ class MissionViewer:
         return self._altitude_km.get(vid, 0.0) + 0.05
 
     def _apply_paths(self, segs: dict[int, list[np.ndarray]], kind: str) -> None:
-        leaf, layer, px, shade = (("path", "paths", 4.0, 0.0) if kind == "planned"
-                                  else ("candidates", "candidates", 1.5, 0.45))
+        if kind == "planned":
+            self._apply_vehicle_lines(segs, leaf="path", layer="paths", px=4.0, shade=0.0)
+        else:
+            self._apply_vehicle_lines(segs, leaf="candidates", layer="candidates", px=1.5, shade=0.45)
+
+    def _apply_lanes(self, segs: dict[int, list[np.ndarray]]) -> None:
+        self._apply_vehicle_lines(segs, leaf="lanes", layer="lanes", px=1.0, shade=0.35)
+
+    def _apply_vehicle_lines(self, segs: dict[int, list[np.ndarray]], *, leaf: str, layer: str, px: float,
+                             shade: float) -> None:
+        """Replace every vehicle's /vehicles/<id>/<leaf> polylines; vehicles not in segs lose theirs."""
         with self._lock:
             existing = [n for n in self._nodes if n.startswith("/vehicles/") and n.endswith("/" + leaf)]
         keep = {f"/vehicles/{vid}/{leaf}" for vid in segs}
@@ -701,18 +710,6 @@ class MissionViewer:
             z = self._z_for(vid)
             s = np.concatenate([geo.polyline_segments(p, z_km=z) for p in polys], axis=0)
             self._lines(f"/vehicles/{vid}/{leaf}", s, _lighter(self._colour(vid), shade), px=px, layer=layer)
-
-    def _apply_lanes(self, segs: dict[int, list[np.ndarray]]) -> None:
-        with self._lock:
-            existing = [n for n in self._nodes if n.startswith("/vehicles/") and n.endswith("/lanes")]
-        keep = {f"/vehicles/{vid}/lanes" for vid in segs}
-        for n in existing:
-            if n not in keep:
-                self._remove(n)
-        for vid, polys in segs.items():
-            z = self._z_for(vid)
-            s = np.concatenate([geo.polyline_segments(p, z_km=z) for p in polys], axis=0)
-            self._lines(f"/vehicles/{vid}/lanes", s, _lighter(self._colour(vid), 0.35), px=1.0, layer="lanes")
 
     def _apply_reset_trails(self) -> None:
         for vid in list(self._trails):

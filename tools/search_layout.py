@@ -112,9 +112,15 @@ def random_layout(seed: int, structured: bool = True):
         return 1.0 + sum(w * np.exp(-np.sum((p - c) ** 2) / (2 * r * r)) for c, r, w in blobs)
 
     dmax = 1.0 + sum(w for _, _, w in blobs)
+    return _sample_radars(rng, density, dmax, bases, target, spacing, max_tries=20000)
+
+
+def _sample_radars(rng, density, dmax, bases, target, spacing, *, max_tries: int):
+    """33 radars by rejection sampling of ``density`` (bounded by dmax), away from the bases
+    (4.5 km) and the target (4 km) and ``spacing`` km apart; None if they do not fit."""
     radars: list[np.ndarray] = []
     tries = 0
-    while len(radars) < 33 and tries < 20000:
+    while len(radars) < 33 and tries < max_tries:
         tries += 1
         p = np.array([rng.uniform(1, 59), rng.uniform(1, 49)])
         if rng.uniform(0, dmax) > density(p):
@@ -155,21 +161,7 @@ def _structured_layout(seed: int, variant: int = 1):
         return dd * (north if p[1] > y_north else 1.0)
 
     dmax = 1.0 + w_dense
-    radars: list[np.ndarray] = []
-    tries = 0
-    while len(radars) < 33 and tries < 40000:
-        tries += 1
-        p = np.array([rng.uniform(1, 59), rng.uniform(1, 49)])
-        if rng.uniform(0, dmax) > density(p):
-            continue
-        if np.hypot(*(bases - p).T).min() < 4.5 or np.hypot(*(target - p)) < 4.0:
-            continue
-        if radars and np.hypot(*(np.asarray(radars) - p).T).min() < spacing:
-            continue
-        radars.append(p)
-    if len(radars) < 33:
-        return None
-    return np.round(np.asarray(radars), 3), bases.round(2), target.round(2)
+    return _sample_radars(rng, density, dmax, bases, target, spacing, max_tries=40000)
 
 
 class Fail(Exception):
