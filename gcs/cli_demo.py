@@ -10,7 +10,6 @@ import sys
 
 from gcs.cli_run import add_common_arguments, fly, load
 from gcs.errors import UsageError
-from gcs.links import free_udp_port
 
 __all__ = ["add_arguments", "run", "run_demo"]
 
@@ -31,6 +30,7 @@ def add_arguments(p) -> None:
 async def run_demo(scenario, args, *, on_ready=None):
     """Start the simulator, fly the scenario, stop the simulator; returns the mission record."""
     from gcs.fleet import sim_configs, sim_faults
+    from gcs.links import free_udp_port
     from mavlink_sim.simulator import Simulator
 
     port = args.gcs_port or free_udp_port()
