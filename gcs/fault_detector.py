@@ -63,6 +63,8 @@ from typing import Mapping
 import numpy as np
 from scipy import stats
 
+from gcs.throttle_watch import ThrottleWatch
+
 __all__ = ["FlightSample", "VehicleModel", "DetectorSettings", "Detection", "VehicleFaultDetector",
            "FleetFaultDetector", "glr_threshold"]
 
@@ -224,6 +226,7 @@ class VehicleFaultDetector:
         self.rls = _ForgettingLS(self.settings.forgetting_time_s)
         self.glr = 0.0  # 2g of the latest counted sample
         self.detections: list[Detection] = []
+        self.throttle = ThrottleWatch()  # the throttle its speed needs (a suspicion, gcs.speed_probe)
 
     # ------------------------------------------------------------------ inputs
     def command(self, t_s: float, airspeed_mps: float) -> None:
@@ -250,8 +253,15 @@ class VehicleFaultDetector:
         self.set_limit(self.v_max_ref_mps)
 
     def set_limit(self, v_max_mps: float) -> None:
-        """The limit the GCS plans with now (reported or accepted); the change test restarts on it."""
+        """The limit the GCS plans with now (reported or accepted); the change test restarts on it,
+        and a new limit is a new normal for the throttle."""
+        if float(v_max_mps) != self.v_max_ref_mps:
+            self.throttle.reset()
         self.v_max_ref_mps, self._win, self.glr = float(v_max_mps), self._win[:0], 0.0
+
+    @property
+    def last_sample(self) -> FlightSample | None:
+        return self._last
 
     # ------------------------------------------------------------------ model
     def v_target(self) -> float | None:
@@ -297,6 +307,17 @@ class VehicleFaultDetector:
             self._history.popleft()
         self._last = s
 
+    def _watch_throttle(self, s: FlightSample, r: float) -> None:
+        """Steady flight on the command, below the throttle's stop, feeds the throttle's characteristic."""
+        if s.throttle_pct is None:
+            return
+        cfg = self.settings
+        if s.t_s >= self._settle_s() and s.bank_rad() <= cfg.bank_gate_rad and abs(r) <= cfg.onset_tol_mps \
+                and s.throttle_pct < cfg.throttle_sat_pct:
+            self.throttle.add(s.t_s, s.airspeed_mps, s.throttle_pct, s.climb_mps)
+        else:
+            self.throttle.interrupt()
+
     def _counts(self, s: FlightSample, r: float) -> tuple[bool, bool]:
         """(the sample counts, it was flown at the limit)."""
         cfg = self.settings
@@ -323,6 +344,7 @@ class VehicleFaultDetector:
         if target is None:
             return None
         r = target - s.airspeed_mps
+        self._watch_throttle(s, r)
         counted, at_limit = self._counts(s, r)
         if not counted:
             return None

@@ -38,6 +38,7 @@ from gcs.popup_threats import PopupThreats
 from gcs.report import MissionRecord
 from gcs.resume import item_row
 from gcs.resume import resume as resume_mission
+from gcs.speed_probe import SpeedProbes
 from gcs.strike_phase import StrikeFlight
 from gcs.survey_phase import SurveyFlight
 from gcs.telemetry_events import FlightData, LimitsChanged, LinkLost, LinkRegained, MissionItemReached, ThreatReported
@@ -68,6 +69,7 @@ class MissionCore:
         self.watch = FaultWatch(self.members, accel_max_mps2=self.config.accel_max_mps2,
                                 enabled=self.config.detect_faults)
         self.faults = FaultResponse(self)
+        self.probes = SpeedProbes(self)  # v_max flown when the throttle hints at a hidden loss
         self.strike = StrikeFlight(self, perf_clock)
         self.survey = SurveyFlight(self, perf_clock)
         self.egress = EgressFlight(self)  # vehicles sent home (gcs.egress_flight)

@@ -65,6 +65,7 @@ class MissionRecord:
     mission_zero_boot_s: dict[int, float] = field(default_factory=dict)  # each vehicle's clock at its start
     missions: dict[int, list] = field(default_factory=dict)  # the mission in force per vehicle, as item rows
     threats: list[dict] = field(default_factory=list)  # pop-up radars found in flight
+    probes: list[dict] = field(default_factory=list)  # strike members flown at v_max to measure it
     egress: dict[int, list] = field(default_factory=dict)  # per vehicle, every egress path it was sent (last flown)
     succeeded: bool | None = None  # None: the run did not end (yet)
     outcome: str = ""  # why it ended: "mission complete", or what failed
@@ -85,7 +86,8 @@ class MissionRecord:
                    tracks={int(k): [tuple(p) for p in v] for k, v in d["tracks"].items()},
                    link_stats=dict(d["link_stats"]), mission_zero_boot_s=ints(d.get("mission_zero_boot_s")),
                    missions=ints(d.get("missions")), succeeded=out.get("succeeded"), outcome=out.get("why", ""),
-                   threats=list(d.get("threats") or []), egress=ints(d.get("egress")))
+                   threats=list(d.get("threats") or []), egress=ints(d.get("egress")),
+                   probes=list(d.get("probes") or []))
 
     def finish(self, succeeded: bool, why: str) -> None:
         self.succeeded, self.outcome = bool(succeeded), why
@@ -128,6 +130,11 @@ class MissionRecord:
         """A fault: ``source`` "reported" (the vehicle's parameters) or "detected" (its telemetry)."""
         self.faults.append({"t_s": _f(t_s), "vehicle": vid, "kind": kind, "value": float(value), "source": source,
                             "value_std": _f(value_std), "detected_at_s": _f(detected_at_s)})
+
+    def probe(self, vid: int, t_s: float, end_t_s: float, v_mps: float, outcome: str) -> None:
+        """Vehicle ``vid`` flown at ``v_mps`` (its v_max) from ``t_s`` to ``end_t_s`` to measure its limit."""
+        self.probes.append({"vehicle": vid, "t_s": _f(t_s), "end_t_s": _f(end_t_s), "v_mps": float(v_mps),
+                            "outcome": outcome})
 
     def threat(self, t_s, vid: int, position_km, range_km: float) -> None:
         """A pop-up radar vehicle ``vid`` found at mission time ``t_s``."""
@@ -199,7 +206,7 @@ class MissionRecord:
             "start_uncertainty_s": self.start_uncertainty_s, "link_stats": self.link_stats,
             "mission_zero_boot_s": {str(k): v for k, v in sorted(self.mission_zero_boot_s.items())},
             "missions": {str(k): v for k, v in sorted(self.missions.items())},
-            "threats": self.threats, "egress": {str(k): v for k, v in sorted(self.egress.items())},
+            "threats": self.threats, "probes": self.probes, "egress": {str(k): v for k, v in sorted(self.egress.items())},
             "tracks": {str(k): [list(p) for p in v] for k, v in self.tracks.items()},
         }
 

@@ -13,7 +13,8 @@ that it flies its remaining path in the time left to its own arrival (the team's
 offset with tight or loose sequencing, :func:`gcs.arrival.solve_speed`); when a
 member can no longer make the team's time but all can make a later one, the arrival moves
 there; when no common time is left, the coordination manager decides again (a re-plan, once
-per plan: ``behind-schedule``).
+per plan: ``behind-schedule``). A member whose throttle hints at a loss its speed cannot show
+is flown at its v_max for a while instead (:mod:`gcs.speed_probe`).
 
 Part of :class:`gcs.mission_core.MissionCore` (it records, announces and asks for uploads
 through it); sans-I/O like it.
@@ -138,6 +139,7 @@ class StrikeFlight:
         missions = {}
         for a in plan.assignments:
             m = core.members[a.id]
+            core.probes.stop(a.id, plan.t_s, "a new plan took over its speed")
             wps = np.asarray(a.waypoints_km, dtype=float)
             if not first:
                 wps = skip_behind(wps, snap[a.id].heading_rad, a.v_mps, turn_rate_dps=cfg.turn_rate_dps,
@@ -252,9 +254,11 @@ class StrikeFlight:
         for m, s, t_s in todo:
             if not s.takes_speed_commands:  # not in a mode that takes DO_CHANGE_SPEED as a command
                 continue
-            nxt = self._next_index(m, s)
-            cmd = solve_speed(s.position_km, m.waypoints_km, nxt, s.heading_rad, self.member_arrival_t_s(m.id) - t_s,
-                              m.v_cmd_mps or m.v_max_mps, m.v_min_mps, m.v_max_mps, cfg.turn_rate_dps)
+            cmd = self.core.probes.speed(m, s, t_s, self.member_arrival_t_s(m.id))  # gcs.speed_probe
+            if cmd is None:
+                cmd = solve_speed(s.position_km, m.waypoints_km, self._next_index(m, s), s.heading_rad,
+                                  self.member_arrival_t_s(m.id) - t_s, m.v_cmd_mps or m.v_max_mps, m.v_min_mps,
+                                  m.v_max_mps, cfg.turn_rate_dps)
             if cmd is None:
                 continue
             if m.v_cmd_mps is None or (abs(cmd - m.v_cmd_mps) > cfg.speed_deadband_mps
