@@ -99,7 +99,9 @@ class SpeedProbes:
         """A re-plan (or the member's leaving the strike) takes over its speed."""
         p = self.active.get(vehicle_id)
         if p is not None:
-            self._end(p, p.t_s if t_s is None else t_s, why, None)
+            det = self._detector(self.core.members[vehicle_id])
+            found = self._found(p, det)  # the plan is the fault's: the probe's answer is the loss
+            self._end(p, p.t_s if t_s is None else t_s, found or why, None)
 
     # ------------------------------------------------------------------ inside
 
@@ -110,9 +112,8 @@ class SpeedProbes:
     def _ended(self, p: Probe, m, det, t_s: float, arrival_t_s: float) -> str | None:
         if det is None:
             return "the fault watch let the vehicle go"
-        if len(det.detections) > p.detections:
-            d = det.detections[-1]
-            return f"loss found, k={d.k_estimate:.3f} (v_max {d.v_max_estimate_mps:.1f} m/s)"
+        if (found := self._found(p, det)) is not None:
+            return found
         if m.v_max_mps != p.v_mps:
             return f"its limit changed to {m.v_max_mps:.1f} m/s"
         last = det.last_sample
@@ -123,6 +124,13 @@ class SpeedProbes:
         if t_s - p.t_s >= p.max_s:
             return "no answer within its time: inconclusive"
         return None
+
+    @staticmethod
+    def _found(p: Probe, det) -> str | None:
+        if det is None or len(det.detections) <= p.detections:
+            return None
+        d = det.detections[-1]
+        return f"loss found, k={d.k_estimate:.3f} (v_max {d.v_max_estimate_mps:.1f} m/s)"
 
     def _end(self, p: Probe, t_s: float, why: str, det) -> None:
         del self.active[p.vehicle_id]

@@ -154,6 +154,7 @@ class StrikeFlight:
         home = False
         for vid in plan.dropped:
             m = core.members[vid]
+            core.probes.stop(vid, plan.t_s, "dropped from the strike team")
             if m.phase.in_strike and core.egress.goes_home(vid, plan):
                 core.record.drop(vid)
                 why = "short of range for a strike path and the way home" if vid in plan.fuel_short else \
