@@ -13,7 +13,8 @@ An ACK names the command, not the request: only one exchange per (vehicle, comma
 at a time (the caller's lock).  Given an ``effect`` test, a message that shows the command took
 effect (MISSION_CURRENT at the item a set-current named) answers it as an ACCEPTED ACK would:
 on a lossy link the ACK may be lost, and re-sending such a command after the vehicle has flown on
-would undo its progress.
+would undo its progress. Given ``params_of``, each re-send asks for its params anew (the item a
+vehicle should be set to moves on while it flies and the command is lost).
 """
 
 from __future__ import annotations
@@ -66,11 +67,13 @@ class CommandExchange:
 
     def __init__(self, target_system: int, target_component: int, command: int, params: Sequence[float] = (), *,
                  timeout_s: float = COMMAND_TIMEOUT_S, retries: int = RETRIES, check: bool = True,
-                 effect: Callable[[object], bool] | None = None):
+                 effect: Callable[[object], bool] | None = None,
+                 params_of: Callable[[int], Sequence[float]] | None = None):
         self.target_system, self.target_component = target_system, target_component
         self.effect = effect  # a message other than the ACK that shows the command took effect
         self.command = command
         self.params = command_params(params)
+        self.params_of = params_of  # the n-th re-send's params (a situation that moved on), else the same
         self.check = check
         self._request = RetriedRequest(self._message, timeout_s=timeout_s, retries=retries,
                                        first_s=min(COMMAND_FIRST_RESEND_S, timeout_s))
@@ -86,6 +89,8 @@ class CommandExchange:
         return self._request.deadline
 
     def _message(self, n: int) -> mavlink.MAVLink_command_long_message:
+        if n and self.params_of is not None:
+            self.params = command_params(self.params_of(n))
         return mavlink.MAVLink_command_long_message(self.target_system, self.target_component, self.command,
                                                     min(n, 255), *self.params)
 

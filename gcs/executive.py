@@ -374,9 +374,12 @@ class FlightExecutive:
         begins it, once that command has left, so the vehicle stamps it at the instant it began;
         one that does not answer gets the clock estimate between the command's sending and its
         ACK. Returns that estimate's uncertainty (vehicle s)."""
+        def seq_now() -> int | None:  # a re-send joins where the vehicle is then
+            return None if mission_zero else self.core.join_seq_now(sysid, self.snapshot())
+
         if by is act.StartBy.SET_CURRENT_AND_START:
-            await self.client.set_current(sysid, seq)  # the item, then the start begins it
-        begin = self.client.set_current(sysid, seq) if by is act.StartBy.SET_CURRENT else \
+            await self.client.set_current(sysid, seq, seq_now=seq_now)  # the item, then the start begins it
+        begin = self.client.set_current(sysid, seq, seq_now=seq_now) if by is act.StartBy.SET_CURRENT else \
             self.client.start_mission(sysid)
         if not mission_zero:
             await begin

@@ -305,6 +305,14 @@ class MissionCore:
         if starts:
             self.emit(act.StartMissions(tuple(sorted(starts.items())), at=tuple(sorted(at.items()))))
 
+    def join_seq_now(self, sysid: int, snap: FleetSnapshot) -> int | None:
+        """The plan seq a strike vehicle begun on its re-planned mission joins at now (a lost
+        set-current is re-sent there: the vehicle flew on meanwhile); None for any other."""
+        m = self.by_sysid.get(sysid)
+        if m is None or m.phase != Phase.STRIKE or self.strike.pending.get(sysid) is not None:
+            return None
+        return self.strike.joins((sysid,), snap).get(sysid, self.FIRST_WP_SEQ)
+
     def _on_uploads_done(self, ev: act.UploadsDone, snap: FleetSnapshot, now: float) -> None:
         self.uploading = max(0, self.uploading - 1)
         req = ev.request

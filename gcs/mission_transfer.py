@@ -20,8 +20,10 @@ messages to send, and calls ``poll`` no later than :attr:`deadline`.
 - :class:`ClearTransfer`: MISSION_CLEAR_ALL -> MISSION_ACK.
 
 A message that expects an answer is sent again when none came within the link's retransmission
-timeout: ``srtt + 4 rttvar`` of the round trips measured in this transfer (RFC 6298, Karn's rule:
-no sample from a re-sent message), at least :data:`MIN_RESEND_S`, doubled on the second
+timeout: ``srtt + 4 rttvar`` of the round trips measured (:class:`gcs.round_trip.RoundTrip`; RFC
+6298, Karn's rule: no sample from a re-sent message; given one, shared by the transfers of one
+vehicle, as TCP shares a host's, RFC 2140, so that a transfer's first messages are re-sent after
+the link's round trip too), at least :data:`MIN_RESEND_S`, doubled on the second
 consecutive re-send (:data:`MAX_BACKOFF`), and at most the step's timeout (``timeout_s`` for COUNT, items and REQUEST_LIST,
 ``item_timeout_s`` for item requests); before the first measurement, ``item_timeout_s``. On a
 lossy link a lost item then costs tens of milliseconds instead of a vehicle's 1 s re-request.
@@ -42,6 +44,7 @@ from typing import Sequence
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from gcs.round_trip import MIN_RESEND_S, RoundTrip
 from mavwire import MissionItem
 
 __all__ = [
@@ -60,7 +63,6 @@ __all__ = [
 TIMEOUT_S = 1.5  # MAVLink mission protocol: operation timeout
 ITEM_TIMEOUT_S = 0.25  # item re-request timeout
 RETRIES = 5  # retries of one step before giving up
-MIN_RESEND_S = 0.02  # the shortest re-send timeout, however fast the link
 #: consecutive re-sends wait at most this many times the round-trip timeout: a lossy link is not
 #: a congested one, and one message per timeout is no load on it (see the module's doc)
 MAX_BACKOFF = 2.0
@@ -99,24 +101,6 @@ class MissionTransferError(Exception):
         self.step = step
 
 
-class _RoundTrip:
-    """Round-trip time estimate of one transfer (RFC 6298 section 2: alpha 1/8, beta 1/4)."""
-
-    def __init__(self):
-        self.srtt: float | None = None
-        self.rttvar = 0.0
-
-    def sample(self, rtt: float) -> None:
-        if self.srtt is None:
-            self.srtt, self.rttvar = rtt, rtt / 2
-        else:
-            self.rttvar = 0.75 * self.rttvar + 0.25 * abs(self.srtt - rtt)
-            self.srtt = 0.875 * self.srtt + 0.125 * rtt
-
-    def rto(self, default: float) -> float:
-        return default if self.srtt is None else max(MIN_RESEND_S, self.srtt + 4 * self.rttvar)
-
-
 class _Transfer:
     """Shared bookkeeping: target, retries, deadline, result, the re-send timer."""
 
@@ -125,7 +109,8 @@ class _Transfer:
     def __init__(self, target_system: int, target_component: int = mavlink.MAV_COMP_ID_AUTOPILOT1, *,
                  own_system: int = 255, own_component: int = mavlink.MAV_COMP_ID_MISSIONPLANNER,
                  mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION, retries: int = RETRIES,
-                 timeout_s: float = TIMEOUT_S, item_timeout_s: float = ITEM_TIMEOUT_S):
+                 timeout_s: float = TIMEOUT_S, item_timeout_s: float = ITEM_TIMEOUT_S,
+                 round_trip: RoundTrip | None = None):
         if not 1 <= target_system <= 255:
             raise ValueError(f"target_system: expected 1..255, got {target_system}")
         if retries < 0 or timeout_s <= 0 or item_timeout_s <= 0:
@@ -145,7 +130,7 @@ class _Transfer:
         self.retries_done = 0
         self.total_retries = 0
         self.ignored = 0  # messages ignored (duplicates, foreign, other mission type)
-        self.round_trip = _RoundTrip()
+        self.round_trip = RoundTrip() if round_trip is None else round_trip  # shared: the link's, across transfers
         self._sent_at: float | None = None  # when the message awaiting an answer went (None: a re-send)
         self._backoff = 1.0
         self._give_up_at = float("inf")

@@ -34,6 +34,7 @@ from gcs.mission_transfer import (
     UploadTransfer,
 )
 from gcs.plan_seq import home_offset, to_plan, to_wire
+from gcs.round_trip import RoundTrip
 from gcs.vehicle_telemetry import VehicleTelemetry
 from mavwire import MissionItem
 
@@ -105,13 +106,14 @@ class VehicleMissions:
         self._run, self._vehicle, self._clock = run, vehicle, clock
         self.own_system, self.own_component, self.retries = own_system, own_component, retries
         self._locks: dict[int, asyncio.Lock] = {}
+        self._round_trips: dict[int, RoundTrip] = {}  # per vehicle, shared by its transfers
 
     def _lock(self, sysid: int) -> asyncio.Lock:
         return self._locks.setdefault(sysid, asyncio.Lock())
 
     def _kw(self, v: VehicleTelemetry) -> dict:
         return dict(target_component=v.component_id, own_system=self.own_system, own_component=self.own_component,
-                    retries=self.retries)
+                    retries=self.retries, round_trip=self._round_trips.setdefault(v.sysid, RoundTrip()))
 
     async def _read_wire(self, v: VehicleTelemetry) -> tuple[tuple[MissionItem, ...], int]:
         """One download: (the items as the vehicle holds them, protocol retries)."""

@@ -280,18 +280,19 @@ class GcsClient:
 
     async def command_long(self, sysid: int, command: int, *params: float, timeout_s: float = COMMAND_TIMEOUT_S,
                            retries: int = RETRIES, check: bool = True, effect=None,
-                           effect_messages: frozenset = frozenset()) -> int:
+                           effect_messages: frozenset = frozenset(), params_of=None) -> int:
         """COMMAND_LONG with up to 7 params; returns the COMMAND_ACK's MAV_RESULT.
 
         Re-sent (``confirmation`` + 1) while no ACK comes (:class:`gcs.commands.CommandExchange`);
         CommandTimeout after ``retries`` re-sends; with ``check`` a result other than ACCEPTED
         raises CommandError. ``effect``: a test of the ``effect_messages`` that shows the command
-        took effect, which answers it as an ACCEPTED ACK.
+        took effect, which answers it as an ACCEPTED ACK. ``params_of(n)``: the params of the n-th
+        re-send, where they depend on a situation that moves on.
         """
         params = command_params(params)
         comp = self._require(sysid)
         exchange = CommandExchange(sysid, comp, command, params, timeout_s=timeout_s, retries=retries, check=check,
-                                   effect=effect)
+                                   effect=effect, params_of=params_of)
         async with self._cmd_locks.setdefault((sysid, command), asyncio.Lock()):
             await self.exchanges.run(sysid, exchange, COMMAND_MESSAGES | effect_messages)
         return exchange.result
@@ -299,27 +300,35 @@ class GcsClient:
     def _wire_seq(self, sysid: int, seq: int) -> int:
         return wire_seq(seq, home_offset(self.state(sysid).autopilot))
 
-    async def set_current(self, sysid: int, seq: int, **kw) -> int:
+    async def set_current(self, sysid: int, seq: int, *, seq_now=None, **kw) -> int:
         """Plan item ``seq`` made the current one: MAV_CMD_DO_SET_MISSION_CURRENT, or, where the
         autopilot's profile says so (PX4 v1.15, which answers that command UNSUPPORTED),
         MAV_CMD_MISSION_START with param1 = the item (navigator_main.cpp sets the index from it;
-        param2 is not read)."""
+        param2 is not read). ``seq_now()``: the item as it is when a lost command is re-sent (a
+        vehicle joining a new mission flies on meanwhile: the item it joins at moves with it)."""
         if seq < 0:
             raise ValueError(f"seq: expected >= 0, got {seq}")
-        wire = self._wire_seq(sysid, seq)
+        wire = [self._wire_seq(sysid, seq)]  # the item of the latest send
         # MISSION_CURRENT at the item (or the next one, the item being a DO command done at once,
         # unless the vehicle was there already) says it was set though its ACK be lost: no re-send
         # then (one would send the vehicle back to the item after it had flown on)
         now_seq = self.state(sysid).mission_seq
         before = None if now_seq is None else self._wire_seq(sysid, now_seq)
+        by_start = self.state(sysid).profile.set_current_by_start
 
         def effect(m) -> bool:
-            return m.seq == wire or (m.seq == wire + 1 and before != wire + 1)
+            return m.seq == wire[-1] or (m.seq == wire[-1] + 1 and before != wire[-1] + 1)
 
-        kw = dict(kw, effect=effect, effect_messages=frozenset({"MISSION_CURRENT"}))
-        if self.state(sysid).profile.set_current_by_start:
-            return await self.command_long(sysid, mavlink.MAV_CMD_MISSION_START, wire, 0, **kw)
-        return await self.command_long(sysid, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, wire, **kw)
+        def params_of(n: int):
+            again = seq_now() if seq_now is not None else None
+            if again is not None and again >= 0:
+                wire.append(self._wire_seq(sysid, again))
+            return (wire[-1], 0) if by_start else (wire[-1],)
+
+        kw = dict(kw, effect=effect, effect_messages=frozenset({"MISSION_CURRENT"}), params_of=params_of)
+        if by_start:
+            return await self.command_long(sysid, mavlink.MAV_CMD_MISSION_START, wire[0], 0, **kw)
+        return await self.command_long(sysid, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, wire[0], **kw)
 
     async def start_mission(self, sysid: int, first_seq: int | None = None, last_seq: int | None = None, **kw) -> int:
         """MAV_CMD_MISSION_START (param1 first item, param2 last item). The whole mission (the

@@ -125,3 +125,19 @@ def test_a_message_showing_the_effect_answers_a_command_whose_ack_was_lost():
     plain = CommandExchange(3, 1, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, (4,))
     plain.start(0.0)
     assert plain.handle(mavlink.MAVLink_mission_current_message(4), 0.2) == [] and not plain.done
+
+
+def test_a_re_send_asks_for_its_params_anew():
+    """A set-current lost on the link is re-sent at the item the vehicle should join by then
+    (it flew on meanwhile), not at the one it should have joined when first sent."""
+    item = {"now": 4}
+    ex = CommandExchange(3, 1, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, (4,), timeout_s=1.0, retries=3,
+                         params_of=lambda n: (item["now"],))
+    (first,) = ex.start(0.0)
+    assert (first.param1, first.confirmation) == (4.0, 0)
+    item["now"] = 5  # the vehicle passed item 4 while the command was lost
+    (again,) = ex.poll(0.25)
+    assert (again.param1, again.confirmation) == (5.0, 1)
+    (third,) = ex.poll(0.75)
+    assert (third.param1, third.confirmation) == (5.0, 2)
+    assert ex.handle(ack(mavlink.MAV_CMD_DO_SET_MISSION_CURRENT), 0.8) == [] and ex.done

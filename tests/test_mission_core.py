@@ -235,6 +235,13 @@ def test_a_vehicle_that_passed_its_first_waypoints_while_its_mission_uploaded_be
     assert dict(start.at) == {m1.sysid: core.FIRST_WP_SEQ + 1}
     assert dict(start.starts)[m1.sysid] is act.StartBy.SET_CURRENT
     assert start.seq_of(core.members[2].sysid) == 0 and core.members[2].sysid not in dict(start.starts)
+    # the set-current lost on the link: its re-send, later, joins where UAV1 is then (past the second waypoint)
+    assert core.join_seq_now(m1.sysid, snap) == core.FIRST_WP_SEQ + 1
+    u12 = (w[2] - w[1]) / np.hypot(*(w[2] - w[1]))
+    fleet.pos[1], fleet.psi[1] = tuple(w[1] + 0.1 * u12), math.atan2(u12[1], u12[0])
+    assert core.join_seq_now(m1.sysid, fleet.snap(21.0)) == core.FIRST_WP_SEQ + 2
+    core.members[3].phase = Phase.TRANSIT  # a vehicle off the strike: nothing to join
+    assert core.join_seq_now(core.members[3].sysid, fleet.snap(21.0)) is None
 
 
 def test_each_vehicle_begins_its_re_planned_mission_as_soon_as_it_has_it():

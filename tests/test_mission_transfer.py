@@ -611,3 +611,26 @@ def test_lossless_upload_to_mavlink_sim_vehicle_needs_no_retry():
     up = UploadTransfer(VEH, make_items(30))
     assert run_against_sim_vehicle(up, veh, [], []) == 0.0
     assert up.result is TransferResult.SUCCESS and up.total_retries == 0 and veh.uploads_accepted == 1
+
+
+def test_transfers_to_one_vehicle_share_its_measured_round_trip():
+    """Given the vehicle's RoundTrip, a new transfer's first message is re-sent after the round
+    trip the earlier transfers measured (RFC 2140's shared estimate), not after the default
+    item timeout a transfer with nothing measured uses."""
+    from gcs.round_trip import MIN_RESEND_S, RoundTrip
+
+    wire = Wire()
+    rt = RoundTrip()
+    dl = DownloadTransfer(VEH, round_trip=rt)
+    dl.start(0.0)
+    dl.handle(wire.to_gcs(mavlink.MAVLink_mission_count_message(255, 190, 1, 0)), 0.003)
+    assert rt.srtt == pytest.approx(0.003) and rt.samples == 1
+    up = UploadTransfer(VEH, make_items(3), round_trip=rt)
+    (count,) = up.start(10.0)
+    assert count.get_type() == "MISSION_COUNT"
+    assert up.deadline == pytest.approx(10.0 + max(MIN_RESEND_S, rt.srtt + 4 * rt.rttvar))
+    (again,) = up.poll(up.deadline)
+    assert again.get_type() == "MISSION_COUNT"
+    alone = UploadTransfer(VEH, make_items(3))  # nothing measured: the item timeout
+    alone.start(10.0)
+    assert alone.deadline == pytest.approx(10.0 + ITEM_TIMEOUT_S)
