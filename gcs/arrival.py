@@ -22,7 +22,7 @@ import numpy as np
 
 __all__ = ["TURN_LOSS_TABLE", "DEFAULT_TURN_RATE_DPS", "turn_radius_km", "psi_from_compass_deg",
            "turn_loss_km", "remaining_path_km", "speed_command", "solve_speed", "arrival_bounds",
-           "flyable_arrival"]
+           "flyable_arrival", "passing_time_s"]
 
 #: extra distance flown at a waypoint turn of angle phi, in turn radii R = v / turn rate, for a
 #: fly-over L1 follower (the vehicle passes the waypoint, then turns onto the next leg), as
@@ -129,3 +129,27 @@ def flyable_arrival(arrival_t_s: float, t_s: float, members, offsets_s=None) -> 
     if any(1000.0 * d_km / (latest + o - t_s) < v_min for (d_km, v_min, _), o in zip(members, offs)):
         return arrival_t_s
     return latest
+
+
+#: how far (km) from a point a track's closest approach may pass and still date the point's reaching
+PASSING_MAX_KM = 0.5
+
+
+def passing_time_s(track, point_km, until_s: float, samples: int = 30) -> float | None:
+    """Mission time a vehicle passed closest to ``point_km``, from its last ``samples`` track
+    points (t, x_km, y_km) up to ``until_s``: the closest approach of the track's segments, each
+    flown at constant speed. For a waypoint whose MISSION_ITEM_REACHED was lost (the instant the
+    next MISSION_CURRENT showed it is later, by the telemetry's period or more); None when the
+    track has no segment, or passes further than PASSING_MAX_KM."""
+    a = np.asarray([p for p in track if p[0] <= until_s][-samples:], dtype=float).reshape(-1, 3)
+    if len(a) < 2:
+        return None
+    t, xy = a[:, 0], a[:, 1:]
+    p0, seg = xy[:-1], np.diff(xy, axis=0)
+    q = np.asarray(point_km, dtype=float)
+    f = np.clip(np.einsum("ij,ij->i", q - p0, seg) / np.maximum(np.einsum("ij,ij->i", seg, seg), 1e-12), 0.0, 1.0)
+    d = np.hypot(*(p0 + f[:, None] * seg - q).T)
+    k = int(np.argmin(d))
+    if d[k] > PASSING_MAX_KM:
+        return None
+    return float(t[k] + f[k] * (t[k + 1] - t[k]))

@@ -28,6 +28,7 @@ from typing import Callable
 
 from gcs import mission_actions as act
 from gcs.fault_watch import FaultResponse, FaultWatch
+from gcs.arrival import passing_time_s
 from gcs.egress_flight import EgressFlight
 from gcs.fleet_snapshot import FleetSnapshot
 from gcs.limits import adopt_limits
@@ -209,9 +210,14 @@ class MissionCore:
     def _on_reached(self, m: Member, ev: MissionItemReached, snap: FleetSnapshot, now: float) -> None:
         s = snap.get(m.id)
         t_s = None if s is None else s.mission_time_at(ev.time_boot_s)
-        if ev.position is not None and ev.position.xy_km is not None and t_s is not None:
+        at_target = m.phase == Phase.STRIKE and m.last_wp_seq is not None and ev.seq == m.last_wp_seq
+        if at_target and ev.inferred and t_s is not None and m.waypoints_km is not None and len(m.waypoints_km):
+            # its report lost: it reached the target when its track passed it, not when that was seen
+            passed = passing_time_s(self.tracks[m.id], m.waypoints_km[-1], t_s)
+            t_s = t_s if passed is None else min(passed, t_s)
+        elif ev.position is not None and ev.position.xy_km is not None and t_s is not None:
             self.tracks[m.id].append((t_s, *ev.position.xy_km))
-        if m.phase == Phase.STRIKE and m.last_wp_seq is not None and ev.seq == m.last_wp_seq and t_s is not None:
+        if at_target and t_s is not None:
             m.phase = Phase.ARRIVED
             planned = self.strike.member_arrival_t_s(m.id)  # its own time (T_S + offset when sequenced)
             self.record.arrival(m.id, t_s, planned_t_s=planned)

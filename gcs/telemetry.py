@@ -377,7 +377,8 @@ class TelemetryStore:
             # its MISSION_ITEM_REACHED was lost on the link: the item is reached all the same
             r.reached_raw = r.inferred_raw = item
             r.repeat_of = item if r.profile.repeats_reached else None  # its own reports, if they come, are repeats
-            self._hold(r, MissionItemReached, now, sysid=r.sysid, seq=plan_seq(item, r.seq_offset), raw_seq=item)
+            self._hold(r, MissionItemReached, now, sysid=r.sysid, seq=plan_seq(item, r.seq_offset), raw_seq=item,
+                       inferred=True)
         r.mission_seq_raw, r.mission_total_raw, r.mission_state = m.seq, total, state
         if changed:
             off = r.seq_offset

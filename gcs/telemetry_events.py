@@ -80,6 +80,7 @@ class MissionItemReached:
     time_boot_s: float | None  # the vehicle's simulated instant of arrival
     position: Position | None
     at_s: float
+    inferred: bool = False  # told from MISSION_CURRENT (the report was lost): time_boot_s is when that was seen
 
 
 @dataclass(frozen=True)

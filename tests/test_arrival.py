@@ -125,3 +125,23 @@ def test_psi_from_compass():
     assert psi_from_compass_deg(0.0) == pytest.approx(np.pi / 2)  # north
     assert psi_from_compass_deg(90.0) == pytest.approx(0.0)  # east
     assert psi_from_compass_deg(None) is None
+
+
+def test_passing_time_is_the_tracks_closest_approach():
+    """A vehicle at 169 m/s sampled every 2 s flies 30 m beside a point, then turns away: the
+    instant it passed is found between its samples (to what a straight segment allows)."""
+    from gcs.arrival import passing_time_s
+
+    v_kms, t_pass = 0.169, 484.7
+    t = np.arange(470.0, 487.0, 2.0)  # the last sample at 486 s, past the point
+    x = (t - t_pass) * v_kms
+    track = [(ti, xi, 0.03) for ti, xi in zip(t, x)]
+    turn = 0.169 * 2.0 / 0.6  # then a 0.6 km turn radius, away from the point
+    phi = turn * np.arange(1, 4)
+    track += [(488.0 + 2.0 * k, x[-1] + 0.6 * np.sin(p), 0.03 + 0.6 * (1 - np.cos(p))) for k, p in enumerate(phi)]
+    got = passing_time_s(track, (0.0, 0.0), until_s=490.1)
+    assert got == pytest.approx(t_pass, abs=0.01)
+    assert passing_time_s(track, (0.0, 0.0), until_s=484.0) == pytest.approx(484.0)  # not passed yet: its last point
+    assert passing_time_s(track, (0.0, 0.0), until_s=480.0) is None  # 0.8 km short of it
+    assert passing_time_s(track, (0.0, 5.0), until_s=490.1) is None  # never near it
+    assert passing_time_s(track[:1], (0.0, 0.0), until_s=490.1) is None

@@ -488,6 +488,29 @@ def test_strike_then_surveillance_then_done():
     assert fin.succeeded and core.record.succeeded and set(core.record.survey_finished) == {1, 2, 3}
 
 
+def test_an_arrival_whose_report_was_lost_is_dated_by_the_track_not_by_when_it_was_seen():
+    """The target's MISSION_ITEM_REACHED lost on the link, the arrival is told from MISSION_CURRENT
+    completing 5 s later: it is recorded at the instant the vehicle's track passed the target."""
+    core, fleet, _ = started_core()
+    m = core.members[1]
+    tgt = np.asarray(m.waypoints_km[-1])
+    u = np.array([1.0, 0.0])
+    t_pass, now = 480.0, 50.0
+    for k, t in enumerate(np.arange(470.0, 487.0, 2.0)):  # 2-s positions at 169 m/s, 30 m beside it
+        fleet.t_s = float(t)
+        fleet.pos[1] = tuple(tgt + u * 0.169 * (t - t_pass) + np.array([0.0, 0.03]))
+        core.poll(fleet.snap(now + 0.2 * k), now + 0.2 * k)
+    fleet.t_s = 485.0
+    late = MissionItemReached(m.sysid, m.last_wp_seq, m.last_wp_seq + 1, 485.0, None, now + 2.0, inferred=True)
+    core.handle(late, fleet.snap(now + 2.0), now + 2.0)
+    assert core.record.arrivals[1] == pytest.approx(t_pass, abs=0.05)
+    # a report that came is its own time
+    m2 = core.members[2]
+    core.handle(MissionItemReached(m2.sysid, m2.last_wp_seq, m2.last_wp_seq + 1, 481.5, None, now + 2.1),
+                fleet.snap(now + 2.1), now + 2.1)
+    assert core.record.arrivals[2] == pytest.approx(481.5)
+
+
 def test_strike_with_every_vehicle_lost_is_a_failed_strike():
     core, fleet, _ = started_core(MissionConfig(survey=True))
     fly_to(fleet, core, 60.0)
