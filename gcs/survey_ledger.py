@@ -40,6 +40,7 @@ import numpy as np
 import shapely
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from planner import overlay
 from planner.coverage import coverage_fraction, route_places, route_stretch, sensor_range_at, swept_area
 from planner.geodesy import geodetic_to_enu_km
 
@@ -153,7 +154,7 @@ class CoverageLedger:
         """The union of every vehicle's footprint so far; ``tracks``: id -> [(t_s, x_km, y_km)]."""
         for vid, v in self.vehicles.items():
             self._extend(v, tracks.get(vid, ()))
-        return shapely.union_all([v.geom for v in self.vehicles.values()])
+        return overlay.union_all([v.geom for v in self.vehicles.values()])
 
     def fraction(self, tracks) -> float:
         return coverage_fraction(self.region, self.swept(tracks))
@@ -276,4 +277,4 @@ class CoverageLedger:
         runs.append(np.asarray(pts, dtype=float))
         pieces = [swept_area(a[:, 1:], sensor_range_at(a[:, 0], v.sensors), t_s=a[:, 0], max_gap_s=self.max_gap_s)
                   for a in runs]
-        v.geom = shapely.union_all([v.geom, *pieces])
+        v.geom = overlay.union_all([v.geom, *pieces])

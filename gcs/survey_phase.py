@@ -33,6 +33,7 @@ from gcs.plan_missions import lane_items, region_items, region_waypoint_km
 from gcs.survey_ledger import CoverageLedger, route_of_items
 from gcs.survey_pace import Pacing, pace_speeds
 from gcs.survey_progress import LaneProgress, lane_progress
+from planner import overlay
 from planner.coverage import coverage_fraction, remaining_area
 from planner.lanes import Split, lane_frame
 from planner.rendezvous import PlanReason
@@ -255,7 +256,7 @@ class SurveyFlight:
             core._check_phase_end(snap)
             return
         chosen, other = orders.chosen, orders.other
-        rest_km2 = region.area - region.intersection(swept).area
+        rest_km2 = region.area - overlay.intersection(region, swept).area
         core.record.survey_replan(t_s, reasons, chosen, other, coverage=frac, remaining_km2=rest_km2, plan_ms=plan_ms)
         core.record.survey_coverage(t_s, frac)
         core.say(f"surveillance re-plan ({why}): {100 * frac:.1f}% swept; team {list(chosen.members)} cost "

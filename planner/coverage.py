@@ -41,6 +41,8 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Polygon
 
+from planner import overlay
+
 __all__ = ["sensor_range_at", "swept_area", "coverage_fraction", "remaining_area", "route_places",
            "route_stretch"]
 
@@ -89,7 +91,7 @@ def swept_area(xy_km, sensor_range_m, *, t_s=None, max_gap_s: float | None = Non
             geom = shapely.Point(run[0]) if len(run) == 1 else shapely.LineString(run)
             pieces.append(geom.buffer(half_km, quad_segs=8))
             start = i
-    return shapely.union_all(pieces)
+    return overlay.union_all(pieces)
 
 
 def coverage_fraction(region, swept) -> float:
@@ -97,7 +99,7 @@ def coverage_fraction(region, swept) -> float:
     area = float(region.area)
     if not area > 0:
         raise ValueError("coverage_fraction: the region has no area")
-    return min(1.0, float(region.intersection(swept).area) / area)
+    return min(1.0, float(overlay.intersection(region, swept).area) / area)
 
 
 def remaining_area(region, swept, *, sliver_km: float = 0.0) -> Polygon | MultiPolygon:
@@ -106,10 +108,10 @@ def remaining_area(region, swept, *, sliver_km: float = 0.0) -> Polygon | MultiP
     possibly empty."""
     if not sliver_km >= 0:
         raise ValueError(f"remaining_area: sliver_km must be >= 0, got {sliver_km}")
-    rest = shapely.make_valid(region.difference(swept))
+    rest = shapely.make_valid(overlay.difference(region, swept))
     if sliver_km > 0 and not rest.is_empty:
         h = 0.5 * sliver_km
-        rest = rest.buffer(-h, **_MITRE).buffer(h, **_MITRE).intersection(rest)
+        rest = overlay.intersection(rest.buffer(-h, **_MITRE).buffer(h, **_MITRE), rest)
     polys = [p for p in shapely.get_parts(rest) if isinstance(p, Polygon) and p.area > 0]
     if not polys:
         return Polygon()

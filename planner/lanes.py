@@ -45,6 +45,7 @@ import shapely
 from scipy.optimize import brentq
 from shapely.geometry import MultiPolygon, Polygon, box
 
+from planner import overlay
 from planner.choices import Choice
 
 __all__ = [
@@ -200,7 +201,7 @@ def _slab(aligned, x_lo: float, x_hi: float):
     pad = 1.0 + (y1 - y0)
     if x_lo <= x0 and x_hi >= x1:
         return aligned
-    return aligned.intersection(box(x_lo, y0 - pad, x_hi, y1 + pad))
+    return overlay.intersection(aligned, box(x_lo, y0 - pad, x_hi, y1 + pad))
 
 
 def _area_left_of(aligned, x: float) -> float:
@@ -384,7 +385,7 @@ def generate_passes(strip_aligned, sensor_range_km: float) -> np.ndarray:
     ys = pass_offsets_km(y0, y1, sensor_range_km)
     h = 0.5 * sensor_range_km
     bands = shapely.box(x0 - 1.0, ys - h, x1 + 1.0, ys + h)
-    pieces = shapely.intersection(strip_aligned, bands)
+    pieces = overlay.intersection(strip_aligned, bands)
     parts, idx = shapely.get_parts(pieces, return_index=True)
     keep = shapely.area(parts) > 1e-12 * sensor_range_km * max(x1 - x0, sensor_range_km)
     parts, idx = parts[keep], idx[keep]

@@ -58,6 +58,7 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon
 
 from planner import lanes as _lanes
+from planner import overlay
 from planner.coverage import coverage_fraction, remaining_area
 from planner.lanes import LaneFrame, Split
 from planner.surveillance import (SpeedRule, SurveyVehicle, TeamSurvey, VehicleSurvey, choose_speed, fuel_cost,
@@ -139,7 +140,7 @@ def remainder_passes(strip_aligned, sensor_range_km: float, *, sliver_km: float)
     sr = min(sensor_range_km, y1 - y0)
     ys = _lanes.pass_offsets_km(y0, y1, sr)
     bands = shapely.box(x0 - 1.0, ys - sr / 2, x1 + 1.0, ys + sr / 2)
-    pieces = shapely.intersection(strip_aligned, bands)
+    pieces = overlay.intersection(strip_aligned, bands)
     rows = []
     for y, piece in zip(ys, pieces):
         parts = [p for p in shapely.get_parts(piece) if p.area > 0]
