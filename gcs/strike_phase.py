@@ -277,8 +277,10 @@ class StrikeFlight:
         follows the latest earliest time when a member can no longer make the team's time at
         its v_max, or the earliest latest time when one is ahead of it at its v_min (an autopilot
         that holds a little above a commanded minimum, or switches waypoints early, runs ahead of
-        the plan), if everyone can still make the new time; else, late, it re-plans (once per
-        plan).  Sequencing: the bounds less each member's offset, so moving T_S keeps the intervals."""
+        the plan), if everyone can still make the new time; a time moved later than the plan's
+        comes back to the latest earliest time when that is earlier again (the turn losses of a
+        member at its v_max, estimated mid-turn, were too high: it would arrive early alone);
+        else, late, it re-plans (once per plan).  Sequencing: the bounds less each member's offset, so moving T_S keeps the intervals."""
         earliest, latest = [], []
         for m, s, t_s in todo:
             early, late, d_km = arrival_bounds(s.position_km, m.waypoints_km, self._next_index(m, s),
@@ -297,6 +299,11 @@ class StrikeFlight:
                                 todo)
         elif not fixed and late <= soon < target - ARRIVAL_MOVE_MIN_S:  # everyone can still make the earlier time
             self._moved_arrival(soon, "a member is ahead of the later time at its v_min", todo)
+        elif not fixed and (back := max(late, self.plan_in_force.arrival_t_s)) < target - ARRIVAL_MOVE_MIN_S \
+                and back <= soon:
+            # moved later for a member at its v_max whose turns cost less than the estimate said (one
+            # made mid-turn counts a whole turn): back to the earliest it can make now, at most to the plan's
+            self._moved_arrival(back, "the member that set it can make an earlier time again, turns included", todo)
         elif late > target + self.config.replan_when_late_s and not self.late_replanned:
             # no common time left for the team as flown: the coordination manager decides again
             self.late_replanned = True

@@ -407,6 +407,36 @@ def test_member_behind_schedule_moves_the_arrival_or_replans():
     assert [p["reason"] for p in core.record.plans].count("behind-schedule") == 1
 
 
+def test_an_arrival_moved_later_for_a_member_at_v_max_comes_back_when_it_can_make_an_earlier_time():
+    """The member that set a later time (its earliest at v_max, turns included) is found able to
+    make an earlier one (an estimate made mid-turn counted a whole turn): the team's time comes
+    back to its new earliest, but never before the plan's own time."""
+    from gcs.arrival import arrival_bounds
+
+    core, fleet, _ = started_core()
+    _members_on_course(core, fleet, 50.0)
+    planned = core.strike.arrival_t_s
+    m1 = core.members[1]
+    wp = np.asarray(m1.waypoints_km)
+    back = (wp[0] - wp[1]) / np.hypot(*(wp[0] - wp[1]))
+
+    def place(extra_s):  # UAV1 on its first leg's line: at v_max it arrives extra_s after `planned`
+        early0, _, _ = arrival_bounds(tuple(wp[0]), m1.waypoints_km, 1, fleet.psi[1], 50.0, V_MIN, V_MAX)
+        fleet.pos[1] = tuple(wp[0] + back * ((planned + extra_s - early0) * V_MAX / 1000))
+        return arrival_bounds(fleet.pos[1], m1.waypoints_km, 1, fleet.psi[1], 50.0, V_MIN, V_MAX)[0]
+
+    late = place(2.5)
+    core.poll(fleet.snap(5.0), 5.0)
+    assert core.strike.arrival_t_s == pytest.approx(late)
+    earlier = place(1.0)  # its path ahead is shorter than estimated: it can make 1.5 s earlier
+    out = core.poll(fleet.snap(5.2), 5.2)
+    assert core.strike.arrival_t_s == pytest.approx(earlier)
+    assert any("can make an earlier time again" in n.text for n in news(out, EventLogged))
+    place(-4.0)  # able to be there before the plan's time: the plan's time, not earlier
+    core.poll(fleet.snap(5.4), 5.4)
+    assert core.strike.arrival_t_s == pytest.approx(planned)
+
+
 def test_member_ahead_of_schedule_at_its_v_min_moves_the_arrival_earlier():
     """An autopilot that holds a little above a commanded minimum (PX4: ~3 %) runs ahead of the
     plan; the team follows it earlier, as it follows a member that falls behind."""
