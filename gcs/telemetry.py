@@ -112,6 +112,7 @@ class _Record:
     reached_raw: int | None = None
     repeat_of: int | None = None  # wire seq whose repeated MISSION_ITEM_REACHED are dropped
     inferred_raw: int | None = None  # wire seq told reached from MISSION_CURRENT, its own report not seen
+    jumps: set = field(default_factory=set)  # wire seqs the GCS set current: MISSION_CURRENT there is no progress
     reached_time_s: float | None = None
     params: dict = field(default_factory=dict)
     home: tuple | None = None  # (lat_e7, lon_e7, alt_mm)
@@ -216,6 +217,14 @@ class TelemetryStore:
         r = self._rec.get(sysid)
         if r is not None:
             r.repeat_of = r.inferred_raw = None
+            r.jumps.clear()  # a set-current of the old mission is not one of this
+
+    def expect_jump(self, sysid: int, raw_seq: int) -> None:
+        """The GCS sets item ``raw_seq`` (wire seq) current: the current item moving there is that
+        command, not items flown past."""
+        r = self._rec.get(sysid)
+        if r is not None:
+            r.jumps.add(int(raw_seq))
 
     def _position(self, gpi: tuple | None) -> Position | None:
         if gpi is None:
@@ -372,8 +381,9 @@ class TelemetryStore:
         changed = (m.seq, total, state) != (r.mission_seq_raw, r.mission_total_raw, r.mission_state)
         if r.repeat_of is not None and (m.seq < r.repeat_of or total != r.mission_total_raw):
             r.repeat_of = None  # it went back before the item, or flies another mission
-        item = self._passed(r, m.seq, total, state)
-        if item is not None and item != r.reached_raw:
+        for item in self._passed(r, m.seq, total, state):
+            if item == r.reached_raw:
+                continue
             # its MISSION_ITEM_REACHED was lost on the link: the item is reached all the same
             r.reached_raw = r.inferred_raw = item
             r.repeat_of = item if r.profile.repeats_reached else None  # its own reports, if they come, are repeats
@@ -386,19 +396,24 @@ class TelemetryStore:
         return None
 
     @staticmethod
-    def _passed(r: _Record, seq: int, total: int, state: int) -> int | None:
-        """The raw seq of the item MISSION_CURRENT shows just reached: the current item moved on
-        by one in the same mission (a jump is a set-current), or the mission became complete at
-        it; None otherwise."""
-        if r.mission_seq_raw is None or total != r.mission_total_raw:
-            return None
+    def _passed(r: _Record, seq: int, total: int, state: int) -> range:
+        """The raw seqs of the items MISSION_CURRENT shows just reached: those the current item
+        moved on past in the same mission (several between two reports of a vehicle flying fast
+        against its telemetry rate), unless it moved to an item the GCS set current; or the item
+        at which the mission became complete."""
+        prev = r.mission_seq_raw
+        if prev is None or total != r.mission_total_raw or seq == prev and state == r.mission_state:
+            return range(0)
+        if seq in r.jumps:
+            r.jumps.clear()  # the set-current took effect
+            return range(0)
         active = r.mission_state in (None, mavlink.MISSION_STATE_UNKNOWN, mavlink.MISSION_STATE_ACTIVE)
-        if seq == r.mission_seq_raw + 1 and active and state != mavlink.MISSION_STATE_NOT_STARTED:
-            return r.mission_seq_raw
-        if (seq == r.mission_seq_raw and r.mission_state == mavlink.MISSION_STATE_ACTIVE
+        if seq > prev and active and state != mavlink.MISSION_STATE_NOT_STARTED:
+            return range(prev, seq)
+        if (seq == prev and r.mission_state == mavlink.MISSION_STATE_ACTIVE
                 and state == mavlink.MISSION_STATE_COMPLETE):
-            return seq
-        return None
+            return range(seq, seq + 1)
+        return range(0)
 
     def _reached(self, r: _Record, m, now: float):
         if m.seq == r.repeat_of:

@@ -238,14 +238,18 @@ class GcsClient:
         VEHICLE_ERROR with mav_result / PROTOCOL_ERROR after ``attempts``; a definitive vehicle
         error such as MAV_MISSION_NO_SPACE at once) or MissionVerifyError.
         """
+        told = []
+
         def accepted() -> None:
+            told.append(True)
             self.telemetry.mission_replaced(sysid)
             if on_accepted is not None:
                 on_accepted()
 
         report = await self.missions.upload(sysid, self._as_taken(sysid, items), verify=verify, attempts=attempts,
                                             on_accepted=accepted)
-        self.telemetry.mission_replaced(sysid)
+        if not told:  # its ACK lost, the read back verified it: replaced all the same (once: a set-current
+            self.telemetry.mission_replaced(sysid)  # sent since the ACK must not be forgotten)
         return report
 
     async def upload_missions(self, missions: Mapping[int, Sequence[MissionItem]], *, verify: bool = True,
@@ -323,7 +327,10 @@ class GcsClient:
             again = seq_now() if seq_now is not None else None
             if again is not None and again >= 0:
                 wire.append(self._wire_seq(sysid, again))
+                self.telemetry.expect_jump(sysid, wire[-1])
             return (wire[-1], 0) if by_start else (wire[-1],)
+
+        self.telemetry.expect_jump(sysid, wire[0])  # MISSION_CURRENT moving there is this command, not progress
 
         kw = dict(kw, effect=effect, effect_messages=frozenset({"MISSION_CURRENT"}), params_of=params_of)
         if by_start:

@@ -245,12 +245,28 @@ def test_mission_current_tells_nothing_the_reports_told_and_nothing_on_a_jump():
     got += store.update(_current(v, 4), 1.05) + store.update(v.time(200_100), 1.1)
     got += store.update(v.gpi(200_100, 45.1, -75.0), 1.1)
     assert [e.seq for e in _reached_events(got)] == [3]  # once, from its own report
-    # a set-current jump (4 -> 6), a new mission (another total), a start (not started -> active): nothing
+    # a set-current jump (4 -> 6, the GCS said so), a new mission (another total), a start
+    # (not started -> active): nothing
+    store.expect_jump(2, 6)
     got = store.update(_current(v, 6), 2.0) + store.update(_current(v, 7, total=12), 2.1)
     got += store.update(_current(v, 0, mavlink.MISSION_STATE_NOT_STARTED, total=12), 2.2)
     got += store.update(_current(v, 1, mavlink.MISSION_STATE_NOT_STARTED, total=12), 2.3)
     got += store.update(v.time(210_000), 2.4) + store.update(v.gpi(210_000, 45.1, -75.0), 2.4)
     assert _reached_events(got) == []
+
+
+def test_items_flown_past_between_two_reports_are_all_reached():
+    """A vehicle fast against its telemetry (a surveillance at 1000x: a few reports per lane)
+    moves on by more than one item between two MISSION_CURRENT, its reports lost: every item it
+    flew past is reached, the last lane's included (the surveillance would never end)."""
+    store = TelemetryStore(origin=ORIGIN)
+    v = Vehicle(2)
+    store.update(v.hb(), 0.0)
+    store.update(v.gpi(100_000, 45.0, -75.0), 0.0)
+    store.update(_current(v, 596, total=598), 0.1)
+    got = store.update(_current(v, 598, total=598), 1.0)  # 597 passed unseen; 598 the last item
+    got += store.update(v.time(200_000), 1.0) + store.update(v.gpi(200_000, 45.1, -75.0), 1.0)
+    assert [(e.raw_seq, e.inferred) for e in _reached_events(got)] == [(596, True), (597, True)]
 
 
 def test_the_position_keeps_its_own_time_when_a_later_stamp_comes_without_one():
