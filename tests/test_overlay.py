@@ -35,3 +35,17 @@ def test_equal_to_shapely_where_it_succeeds():
         assert overlay.union_all([a, b]).equals(shapely.union_all([a, b]))
         assert overlay.intersection(a, b).equals(shapely.intersection(a, b))
         assert overlay.difference(a, b).equals(shapely.difference(a, b))
+
+
+def test_lines_beside_the_areas_do_not_break_the_grid_overlay():
+    """make_valid of a ring that doubles back on itself leaves a line beside the area; a
+    snap-rounded overlay refuses such mixed input, so only the areas are overlaid."""
+    spiky = shapely.Polygon([(0, 0), (1, 0), (1, 1), (1, 2), (1, 1), (0, 1)])  # a spike out and back
+    mixed = shapely.GeometryCollection([shapely.box(0, 0, 1, 1), shapely.LineString([(1, 1), (1, 2)])])
+    with pytest.raises(GEOSException):
+        shapely.intersection(mixed, BOWTIE, grid_size=overlay.GRID_KM)
+    assert overlay.intersection(mixed, BOWTIE).area == pytest.approx(0.5, abs=1e-9)  # the bowtie's two triangles
+    assert overlay.intersection(spiky, BOWTIE).area == pytest.approx(0.5, abs=1e-9)
+    bands = np.array([shapely.box(0, 0, 2, 0.5), shapely.box(0, 0.5, 2, 1.0)])
+    pieces = overlay.intersection(BOWTIE, bands)  # element-wise, as the lanes cut a strip into bands
+    assert [round(p.area, 9) for p in pieces] == [0.25, 0.25]
