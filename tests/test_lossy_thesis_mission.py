@@ -8,7 +8,7 @@ uploads do not move where the plan starts from. What must hold, as without loss:
 - the thesis's decisions (all three after the first fault, UAV1 dropped after the second), each
   the planner's own on the situation it was made from;
 - no vehicle declared lost; every upload verified by read-back (strike and surveillance lanes);
-- the strike team arriving together, from the tracks the vehicles report;
+- the strike team arriving together (within 1 s), from what the vehicles report;
 - the surveillance flown to its end.
 
 What makes this work (each tested on its own elsewhere): transfers that re-send after the
@@ -16,8 +16,12 @@ measured round trip (gcs/mission_transfer.py), commands re-sent after 0.25 s and
 confirmed by MISSION_CURRENT (gcs/commands.py, gcs/vehicle_client.py), a re-plan's speeds sent at
 once and each vehicle begun as soon as it accepts its mission, past the waypoints it flew by
 meanwhile (gcs/mission_core.py, gcs/strike_phase.py), a lost MISSION_ITEM_REACHED told from
-MISSION_CURRENT, positions kept with their own time (gcs/telemetry.py), and a lost fault report
-found by the fault detector and planned for from where the vehicles are.
+MISSION_CURRENT (several items at once) and an arrival told so dated by the track, positions kept
+with their own time (gcs/telemetry.py, gcs/mission_core.py), a lost set-current re-sent at the
+item the vehicle joins by then, one round-trip estimate per vehicle for all its transfers, the
+team's time back from a v_max member's over-estimated turns, overlays that floating point cannot
+break (planner/overlay.py), and a lost fault report found by the fault detector and planned for
+from where the vehicles are.
 """
 
 from __future__ import annotations
@@ -39,7 +43,9 @@ from planner.scenario import load_scenario
 from udp_relay import LossyRelay
 
 SURVEY_SPEEDUP = 1000.0  # the demo's
-SPREAD_MAX_S = 2.0  # measured 0.004-1.49 s over 6 runs (the lossless flights: under 1 s); see docs/reliability.md
+#: measured 0.003-0.51 s over 9 runs (before: up to 5.4 s, from a lost arrival report dated late, a late
+#: set-current, a v_max member early alone); see docs/reliability.md
+SPREAD_MAX_S = 1.0
 
 
 @pytest.mark.timeout(400)
