@@ -43,7 +43,7 @@ from planner.scenario import load_scenario
 from udp_relay import LossyRelay
 
 SURVEY_SPEEDUP = 1000.0  # the demo's
-#: measured 0.003-0.51 s over 9 runs (before: up to 5.4 s, from a lost arrival report dated late, a late
+#: measured 0.003-0.51 s over 10 runs (before: up to 5.4 s, from a lost arrival report dated late, a late
 #: set-current, a v_max member early alone); see docs/reliability.md
 SPREAD_MAX_S = 1.0
 
