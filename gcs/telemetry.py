@@ -408,7 +408,10 @@ class TelemetryStore:
             r.jumps.clear()  # the set-current took effect
             return range(0)
         active = r.mission_state in (None, mavlink.MISSION_STATE_UNKNOWN, mavlink.MISSION_STATE_ACTIVE)
-        if seq > prev and active and state != mavlink.MISSION_STATE_NOT_STARTED:
+        # by one: the item reached; by more, only from an autopilot that says its mission is active
+        # (one that does not, PX4, may have jumped on its own)
+        if seq > prev and active and state != mavlink.MISSION_STATE_NOT_STARTED and (
+                seq == prev + 1 or r.mission_state == mavlink.MISSION_STATE_ACTIVE):
             return range(prev, seq)
         if (seq == prev and r.mission_state == mavlink.MISSION_STATE_ACTIVE
                 and state == mavlink.MISSION_STATE_COMPLETE):
