@@ -19,7 +19,10 @@ Healthy response (what must not be called a fault). A sample *counts* only when
    At full throttle a climb trades airspeed for height (TECS: Lambregts 1983, total energy
    rate h' + V V'/g) and a turn's load factor adds induced drag; both legitimately slow a
    vehicle, so those samples are not used, and after one the vehicle is given the time to
-   get back to its target as after a command (|r| / a_max + SETTLE_S);
+   win back the airspeed it lost since it left level flight (lost / a_max + SETTLE_S). A
+   descent speeds it up: its samples are left out, with nothing to win back afterwards (at
+   its limit ArduPlane sinks and climbs by 1-3 m/s every few seconds; a hold renewed by each
+   descent kept every sample out);
  - a deficit is shown at full throttle (>= THROTTLE_SAT_PCT, when the throttle is reported):
    below the command with throttle to spare is the autopilot's choice, not a limit;
  - the airspeed is used, never the ground speed (a wind separates them).
@@ -219,6 +222,7 @@ class VehicleFaultDetector:
         self.v_max_ref_mps = model.v_max_nominal_mps
         self._cmd: _Command | None = None
         self._hold_until_s = -math.inf  # the end of the settling after the last climb or turn
+        self._v_level_mps: float | None = None  # airspeed of the last sample in level flight
         self._last: FlightSample | None = None
         self._recent: deque[tuple[float, float]] = deque()  # (t, V) for the slope
         self._history: deque[tuple[float, float, float]] = deque()  # (t, V, v_pred) for the onset
@@ -321,10 +325,17 @@ class VehicleFaultDetector:
     def _counts(self, s: FlightSample, r: float) -> tuple[bool, bool]:
         """(the sample counts, it was flown at the limit)."""
         cfg = self.settings
-        if abs(s.climb_mps) > cfg.climb_gate_mps or s.bank_rad() > cfg.bank_gate_rad:
-            # a manoeuvre that may slow the vehicle: it has to get back to its target afterwards
-            self._hold_until_s = s.t_s + abs(r) / self.model.accel_max_mps2 + cfg.settle_s
+        if s.climb_mps > cfg.climb_gate_mps or s.bank_rad() > cfg.bank_gate_rad:
+            # a manoeuvre that may slow the vehicle: it has to win back what it lost since it left
+            # level flight (at a_max) before its airspeed says anything of its limit again
+            if self._v_level_mps is None:
+                self._v_level_mps = s.airspeed_mps
+            lost = max(self._v_level_mps - s.airspeed_mps, 0.0)
+            self._hold_until_s = max(self._hold_until_s, s.t_s + lost / self.model.accel_max_mps2 + cfg.settle_s)
             return False, False
+        if s.climb_mps < -cfg.climb_gate_mps:
+            return False, False  # a descent speeds the vehicle up: left out, but there is nothing to win back
+        self._v_level_mps = s.airspeed_mps
         slope = self._slope()
         if slope is None or abs(slope) > cfg.steady_accel_mps2 or s.t_s < max(self._settle_s(), self._hold_until_s):
             return False, False
