@@ -77,7 +77,7 @@ class SpeedProbes:
         if any(q.vehicle_id == m.id and t_s - q.end_t_s < COOLDOWN_S for q in self.done):
             return None
         max_s = max(MIN_MAX_S, HOLD_S + 3.0 * (m.v_max_mps - m.v_cmd_mps) / det.model.accel_max_mps2)
-        _, late, _ = arrival_bounds(s.position_km, m.waypoints_km, self.core.strike._next_index(m, s),
+        _, late, _ = arrival_bounds(s.position_km, m.waypoints_km, self.core.strike.next_index(m, s),
                                     s.heading_rad, t_s, m.v_min_mps, m.v_max_mps, self.core.config.turn_rate_dps)
         fits = t_s + max_s <= (1.0 - LAST_FRACTION) * arrival_t_s
         absorbed = late - max_s * (m.v_max_mps / m.v_min_mps - 1.0) >= arrival_t_s

@@ -257,7 +257,7 @@ class StrikeFlight:
                 continue
             cmd = self.core.probes.speed(m, s, t_s, self.member_arrival_t_s(m.id))  # gcs.speed_probe
             if cmd is None:
-                cmd = solve_speed(s.position_km, m.waypoints_km, self._next_index(m, s), s.heading_rad,
+                cmd = solve_speed(s.position_km, m.waypoints_km, self.next_index(m, s), s.heading_rad,
                                   self.member_arrival_t_s(m.id) - t_s, m.v_cmd_mps or m.v_max_mps, m.v_min_mps,
                                   m.v_max_mps, cfg.turn_rate_dps)
             if cmd is None:
@@ -267,7 +267,7 @@ class StrikeFlight:
                 m.v_cmd_mps, m.last_cmd_at_s = cmd, now
                 self.core.emit(act.ChangeSpeed(m.sysid, cmd))
 
-    def _next_index(self, m: "Member", s) -> int:
+    def next_index(self, m: "Member", s) -> int:
         """The waypoint (index into its path) a member flies to: the one its autopilot reports,
         or a later one it has visibly passed (:func:`gcs.plan_missions.past_waypoints`)."""
         return past_waypoints(s.position_km, s.heading_rad, m.waypoints_km, s.mission_seq - self.core.FIRST_WP_SEQ)
@@ -283,7 +283,7 @@ class StrikeFlight:
         else, late, it re-plans (once per plan).  Sequencing: the bounds less each member's offset, so moving T_S keeps the intervals."""
         earliest, latest = [], []
         for m, s, t_s in todo:
-            early, late, d_km = arrival_bounds(s.position_km, m.waypoints_km, self._next_index(m, s),
+            early, late, d_km = arrival_bounds(s.position_km, m.waypoints_km, self.next_index(m, s),
                                                s.heading_rad, t_s, m.v_min_mps, m.v_max_mps, self.config.turn_rate_dps)
             off = self.offset_s.get(m.id, 0.0)
             if self.arrival_t_s + off - t_s > CONTROL_MIN_LEFT_S and d_km > CONTROL_MIN_KM:
