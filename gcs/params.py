@@ -11,8 +11,9 @@ success); :class:`gcs.exchanges.ExchangeRunner` drives them over the link.
   without a new value the list request is repeated (count still unknown) or the missing
   indices are requested by PARAM_REQUEST_READ, 20 at a time; ParamError after ``timeout_s``.
 
-Parameter names are at most 16 ASCII characters, NUL padded on the wire:
-:func:`encode_param_id` / :func:`decode_param_id` are the one place that knows it.
+Parameter names are at most 16 ASCII characters, NUL-terminated when shorter on the wire:
+:mod:`mavwire.param_id` (:func:`encode_param_id` / :func:`decode_param_id`, imported here) is
+the one place that knows it, shared with the simulated vehicles.
 
 Parameter values travel in PARAM_VALUE / PARAM_SET's float ``param_value`` in one of the two
 encodings the MAVLink parameter protocol names (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_*):
@@ -35,6 +36,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.exchanges import RetriedRequest
 from gcs.mission_transfer import RETRIES
+from mavwire.param_id import decode_param_id, encode_param_id
 
 __all__ = [
     "PARAM_TIMEOUT_S",
@@ -49,7 +51,6 @@ __all__ = [
 ]
 
 PARAM_TIMEOUT_S = 1.0
-PARAM_ID_LEN = 16  # characters of a param_id on the wire
 PARAM_MESSAGES = frozenset({"PARAM_VALUE"})  # what a parameter exchange listens to
 _READ_BATCH = 20  # missing indices requested per idle window of a list
 _NO_INDEX = 65535  # param_index of a PARAM_VALUE that answers a request by name
@@ -66,20 +67,6 @@ class ParamError(Exception):
     def __init__(self, sysid: int, name: str, message: str):
         super().__init__(f"system {sysid}: parameter {name!r}: {message}")
         self.sysid, self.name = sysid, name
-
-
-def decode_param_id(raw: bytes | str) -> str:
-    """A PARAM_* ``param_id`` field (bytes or str, NUL padded) -> the name."""
-    name = raw.decode("ascii", "replace") if isinstance(raw, bytes) else str(raw)
-    return name.rstrip("\x00")
-
-
-def encode_param_id(name: str) -> bytes:
-    """The ``param_id`` bytes of ``name``; ValueError if it is not 1..16 ASCII characters."""
-    raw = name.encode("ascii")
-    if len(raw) > PARAM_ID_LEN:
-        raise ValueError(f"parameter name {name!r}: expected at most {PARAM_ID_LEN} ASCII characters")
-    return raw
 
 
 def _value_bytes(msg) -> bytes:

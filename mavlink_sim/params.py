@@ -29,6 +29,7 @@ WP_LOITER_RAD      m      rw   loiter radius (raised to 1.1 x the turn radius) (
 SYSID_THISMAV      1      ro   MAVLink system id (ArduPilot)
 =================  =====  ===  ==========================================================
 
+Names travel as :mod:`mavwire.param_id` encodes and decodes them (the GCS uses the same module).
 PARAM_SET of a read-only name or of a value out of range is refused: the vehicle answers
 with PARAM_VALUE carrying the unchanged value (the protocol's way to say "not set").
 """
@@ -39,6 +40,8 @@ import math
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from mavwire.param_id import decode_param_id, encode_param_id
 
 __all__ = ["ParamSpec", "PARAM_SPECS", "ParamTable", "rate_hz_of_dt"]
 
@@ -116,12 +119,8 @@ class ParamTable:
 
     def value_msg(self, name: str):
         return mavlink.MAVLink_param_value_message(
-            name.encode("ascii"), self._values[name], mavlink.MAV_PARAM_TYPE_REAL32,
+            encode_param_id(name), self._values[name], mavlink.MAV_PARAM_TYPE_REAL32,
             len(self.names), self.names.index(name))
 
-    @staticmethod
-    def decode_id(raw) -> str:
-        """PARAM_* param_id field (bytes or str, NUL padded) -> str."""
-        if isinstance(raw, bytes):
-            raw = raw.decode("ascii", errors="replace")
-        return raw.split("\x00", 1)[0]
+    #: PARAM_* ``param_id`` field (bytes or str) -> the name (:func:`mavwire.param_id.decode_param_id`)
+    decode_id = staticmethod(decode_param_id)

@@ -1,11 +1,11 @@
-"""gcs.params: param_id encoding, and the parameter exchanges under fake time (every timeout and re-request)."""
+"""gcs.params: the parameter exchanges under fake time (every timeout and re-request); param_id: tests/test_mavwire_param_id.py."""
 
 from __future__ import annotations
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from gcs.params import ParamError, ParamExchange, ParamListExchange, decode_param_id, encode_param_id
+from gcs.params import ParamError, ParamExchange, ParamListExchange
 
 REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
 
@@ -16,17 +16,6 @@ def value(name, v, index=65535, count=3):
         mavlink.MAVLink(None, srcSystem=1, srcComponent=1))
     (m,) = mavlink.MAVLink(None, srcSystem=255, srcComponent=190).parse_buffer(buf)
     return m
-
-
-def test_param_id_coding():
-    assert decode_param_id(b"AIRSPEED_MAX\x00\x00\x00\x00") == "AIRSPEED_MAX"
-    assert decode_param_id("SENSOR_RANGE\x00") == "SENSOR_RANGE"
-    assert decode_param_id(b"ABCDEFGHIJKLMNOP") == "ABCDEFGHIJKLMNOP"  # 16 characters: no NUL on the wire
-    assert encode_param_id("ABCDEFGHIJKLMNOP") == b"ABCDEFGHIJKLMNOP"
-    with pytest.raises(ValueError, match="at most 16"):
-        encode_param_id("ABCDEFGHIJKLMNOPQ")
-    with pytest.raises(ValueError):
-        encode_param_id("VITESSE_É")
 
 
 def test_read_answered_by_its_name_only():
