@@ -31,29 +31,18 @@ Residual of a counted sample: r = v_target - V, v_target = the command clamped t
 Healthy: r ~ N(0, SIGMA_AIRSPEED_MPS^2); loss of effectiveness below the target: r jumps
 by v_target - k v_max_nominal > 0.
 
-Change test: window-limited GLR for a rise of unknown size in the mean of z = r / sigma
-(Willsky & Jones, "A generalized likelihood ratio approach to the detection and estimation
-of jumps in linear systems", IEEE TAC 21(1), 1976; Basseville & Nikiforov, "Detection of
-Abrupt Changes: Theory and Application", Prentice-Hall 1993, Sect. 2.4; window: Lai, JRSS-B
-57(4), 1995): over the last GLR_WINDOW counted samples, 2 g = max_j (sum_{i>=j} z_i)_+^2 /
-n_j. For one j, 2 g_j is chi-square(1) under H0; the threshold bounds the per-sample false
-alarm probability by FALSE_ALARMS_PER_HOUR at MAX_SAMPLE_HZ over the window (Bonferroni,
-:func:`glr_threshold`, scipy.stats). An alarm is a detection once the change holds
-MIN_SAMPLES counted samples and its size is at least MIN_LOSS_MPS (model errors the
-Gaussian bound does not cover: autopilot tracking offsets, gusts).
+Change test: the window-limited GLR of :mod:`gcs.glr_change` for a rise of unknown size in
+the mean of z = r / sigma over the last GLR_WINDOW counted samples. An alarm is a detection
+once the change holds MIN_SAMPLES counted samples and its size is at least MIN_LOSS_MPS (model
+errors the Gaussian bound does not cover: autopilot tracking offsets, gusts).
 
 Estimate: v_hi = k v_max_nominal by recursive least squares with exponential forgetting
-(Ljung & Soederstroem, "Theory and Practice of Recursive Identification", MIT Press 1983;
-Astroem & Wittenmark, "Adaptive Control", 2nd ed. 1995, Ch. 2) on the model V = v_hi + e
-of the samples flown at the limit (counted, and at full throttle or short of the target);
-forgetting time FORGETTING_TIME_S; restarted at the GLR's change point, so the estimate is
-made of post-fault samples only; its standard deviation is sigma sqrt(P).
+(:mod:`gcs.forgetting_ls`) on the model V = v_hi + e of the samples flown at the limit
+(counted, and at full throttle or short of the target); forgetting time FORGETTING_TIME_S;
+restarted at the GLR's change point, so the estimate is made of post-fault samples only.
 
-Fault instant: the deficit against the rate-limited response v_pred (the command reached at
-a_max) is traced back from the change to the first sample t_b of its run above ONSET_TOL_MPS;
-slowing at a_max puts the fault at t_b - deficit_b / a_max (not before the last sample without
-a deficit). A fault struck below the speed flown is dated when it first limited the vehicle:
-nothing in the telemetry can tell earlier.
+Fault instant: traced back from the change point along the deficit against the rate-limited
+response (:mod:`gcs.fault_onset`, tolerance ONSET_TOL_MPS).
 """
 
 from __future__ import annotations
@@ -64,12 +53,14 @@ from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
-from scipy import stats
 
+from gcs.fault_onset import fault_onset
+from gcs.forgetting_ls import ForgettingLS
+from gcs.glr_change import FALSE_ALARMS_PER_HOUR, GLR_WINDOW, GLR_WINDOW_S, MAX_SAMPLE_HZ, GlrWindow, glr_threshold
 from gcs.throttle_watch import ThrottleWatch
 
 __all__ = ["FlightSample", "VehicleModel", "DetectorSettings", "Detection", "VehicleFaultDetector",
-           "FleetFaultDetector", "glr_threshold"]
+           "FleetFaultDetector", "glr_threshold", "FALSE_ALARMS_PER_HOUR", "MAX_SAMPLE_HZ", "GLR_WINDOW"]
 
 G_MPS2 = 9.80665
 #: 1 sigma of a steady airspeed about its command: pitot noise plus autopilot tracking (ArduPlane's
@@ -78,13 +69,7 @@ SIGMA_AIRSPEED_MPS = 1.0
 #: the smallest loss reported (5 sigma; k 0.977 at 220 m/s): offsets of that size are tracking
 #: errors, not faults; the thesis's faults take 21 and ~10 m/s off the speeds flown
 MIN_LOSS_MPS = 5.0
-#: false alarms per vehicle flight hour allowed by the Gaussian bound, at the highest sample rate;
-#: 1e-3 puts the threshold at 2g = 37: a 10 m/s loss crosses it in one sample, a 5 m/s loss in two
-FALSE_ALARMS_PER_HOUR = 1e-3
-MAX_SAMPLE_HZ = 10.0
-#: counted samples in the GLR window (the Bonferroni factor) and their age limit (s)
-GLR_WINDOW = 50
-GLR_WINDOW_S = 120.0
+#: the GLR's false-alarm rate, sample rate and window: :mod:`gcs.glr_change`
 #: counted post-change samples before a detection: one sample can be a glitch
 MIN_SAMPLES = 3
 #: throttle at or above this is at its stop (ArduPlane THR_MAX 100 %; VFR_HUD is whole percent)
@@ -104,14 +89,6 @@ ONSET_TOL_MPS = 3.0
 FORGETTING_TIME_S = 30.0
 HISTORY_S = 120.0
 DEFAULT_ACCEL_MAX_MPS2 = 5.0  # mavlink_sim's SIM_ACCEL_MAX; use less for a real airframe
-
-
-def glr_threshold(false_alarms_per_hour: float = FALSE_ALARMS_PER_HOUR, sample_hz: float = MAX_SAMPLE_HZ,
-                  window: int = GLR_WINDOW) -> float:
-    """Threshold on 2g: P(max over the window's change points > h) <= window * P(Z > sqrt(h))
-    = the per-sample false-alarm probability false_alarms_per_hour / (3600 sample_hz)."""
-    alpha = false_alarms_per_hour / (3600.0 * sample_hz)
-    return float(stats.norm.isf(alpha / window) ** 2)
 
 
 @dataclass(frozen=True)
@@ -183,27 +160,6 @@ class Detection:
     samples: int  # post-change samples in the estimate
 
 
-class _ForgettingLS:
-    """Recursive least squares with exponential forgetting for y = theta + e (scalar regressor 1)."""
-
-    def __init__(self, forgetting_time_s: float):
-        self.tau = forgetting_time_s
-        self.theta: float | None = None
-        self.p = 0.0  # variance of theta / sigma^2
-        self.t: float | None = None
-        self.n = 0
-
-    def update(self, t_s: float, y: float) -> None:
-        if self.theta is None:
-            self.theta, self.p, self.t, self.n = y, 1.0, t_s, 1
-            return
-        lam = math.exp(-max(t_s - self.t, 0.0) / self.tau)
-        gain = self.p / (lam + self.p)
-        self.theta += gain * (y - self.theta)
-        self.p = (1.0 - gain) * self.p / lam
-        self.t, self.n = t_s, self.n + 1
-
-
 @dataclass(frozen=True)
 class _Command:
     t_s: float
@@ -226,8 +182,8 @@ class VehicleFaultDetector:
         self._last: FlightSample | None = None
         self._recent: deque[tuple[float, float]] = deque()  # (t, V) for the slope
         self._history: deque[tuple[float, float, float]] = deque()  # (t, V, v_pred) for the onset
-        self._win = np.zeros((0, 4))  # counted samples: t, z, V, at-limit flag
-        self.rls = _ForgettingLS(self.settings.forgetting_time_s)
+        self._win = GlrWindow(self.settings.glr_window, GLR_WINDOW_S, columns=2)  # counted: t, z, V, at-limit flag
+        self.rls = ForgettingLS(self.settings.forgetting_time_s)
         self.glr = 0.0  # 2g of the latest counted sample
         self.detections: list[Detection] = []
         self.throttle = ThrottleWatch()  # the throttle its speed needs (a suspicion, gcs.speed_probe)
@@ -261,7 +217,8 @@ class VehicleFaultDetector:
         and a new limit is a new normal for the throttle."""
         if float(v_max_mps) != self.v_max_ref_mps:
             self.throttle.reset()
-        self.v_max_ref_mps, self._win, self.glr = float(v_max_mps), self._win[:0], 0.0
+        self.v_max_ref_mps, self.glr = float(v_max_mps), 0.0
+        self._win.clear()
 
     @property
     def last_sample(self) -> FlightSample | None:
@@ -361,59 +318,34 @@ class VehicleFaultDetector:
             return None
         if at_limit:
             self.rls.update(s.t_s, s.airspeed_mps)
-        row = np.array([[s.t_s, r / self.settings.sigma_mps, s.airspeed_mps, float(at_limit)]])
-        self._win = np.vstack([self._win[self._win[:, 0] >= s.t_s - GLR_WINDOW_S], row])[-self.settings.glr_window:]
+        self._win.add(s.t_s, r / self.settings.sigma_mps, s.airspeed_mps, float(at_limit))
         return self._test(s.t_s)
-
-    def _glr(self) -> tuple[float, int]:
-        """2g and the number of samples after the most likely change point."""
-        z = self._win[::-1, 1]
-        sums = np.cumsum(z)
-        n = np.arange(1, len(z) + 1)
-        g2 = np.where(sums > 0.0, sums * sums / n, 0.0)
-        j = int(np.argmax(g2))
-        return float(g2[j]), j + 1
 
     def _test(self, t_now: float) -> Detection | None:
         cfg = self.settings
-        self.glr, n_post = self._glr()
+        self.glr, n_post = self._win.statistic()
         if self.glr < cfg.glr_threshold or n_post < cfg.min_samples:
             return None
-        post = self._win[-n_post:]
+        post = self._win.after_change(n_post)
         if post[:, 1].mean() * cfg.sigma_mps < cfg.min_loss_mps or not post[:, 3].any():
             return None
         return self._detect(t_now, post)
 
     def _detect(self, t_now: float, post: np.ndarray) -> Detection:
-        self.rls = _ForgettingLS(self.settings.forgetting_time_s)
+        self.rls = ForgettingLS(self.settings.forgetting_time_s)
         for t, _, v, at_limit in post:
             if at_limit:
                 self.rls.update(float(t), float(v))
         v_hi, nominal = self.rls.theta, self.model.v_max_nominal_mps
         v_std = self.settings.sigma_mps * math.sqrt(self.rls.p)
-        t_fault, bounds = self._onset(float(post[0, 0]))
+        t_fault, bounds = fault_onset(self._history, float(post[0, 0]), self.model.accel_max_mps2,
+                                      self.settings.onset_tol_mps)
         det = Detection(self.vehicle_id, t_s=float(t_fault), k_estimate=v_hi / nominal, k_std=v_std / nominal,
                         v_max_estimate_mps=v_hi, v_max_std_mps=v_std, t_bounds_s=bounds,
                         detected_at_s=t_now, glr=self.glr, samples=self.rls.n)
         self.detections.append(det)
         self.set_limit(v_hi)
         return det
-
-    def _onset(self, t_change: float) -> tuple[float, tuple[float, float]]:
-        """The instant the deficit began and its bounds (see the module docstring)."""
-        a_max, tol = self.model.accel_max_mps2, self.settings.onset_tol_mps
-        h = np.array(self._history)
-        h = h[h[:, 0] <= t_change]
-        deficit = h[:, 2] - h[:, 1]
-        ok = np.flatnonzero(deficit <= tol)
-        b = int(ok[-1]) + 1 if len(ok) else 0  # the run of deficits that ends at the change starts here
-        if b >= len(h):
-            return t_change, (t_change, t_change)
-        t_b = float(h[b, 0])
-        extrapolated = t_b - deficit[b] / a_max
-        earliest = float(h[b - 1, 0]) - tol / a_max if b > 0 else extrapolated
-        t_fault = min(max(extrapolated, earliest), t_b)
-        return float(t_fault), (float(min(earliest, t_fault)), t_b)
 
     def estimate(self) -> tuple[float, float] | None:
         """The running estimate (v_hi m/s, its std) from the samples flown at the limit, if any."""
