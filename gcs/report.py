@@ -11,7 +11,8 @@ sequencing}), ``arrival_errors_s`` ({vehicle id: arrival - planned}), ``arrival_
 vehicles [...], alternative} of the first surveillance plan, with ``t_s`` its mission time,
 ``coverage`` [[t_s, fraction of the region swept], ...] over time and ``replans`` [{t_s,
 reasons [{reason, vehicle}], coverage, remaining_km2, plan_ms, chosen, alternative}], each team
-as the first plan's), ``events``, ``upload_latency_ms`` and ``tracks``.
+as the first plan's), ``uploads`` (every mission a vehicle took, in order: {t_s, vehicle, purpose, reason,
+home, items}: :meth:`MissionRecord.uploaded`), ``events``, ``upload_latency_ms`` and ``tracks``.
 """
 
 from __future__ import annotations
@@ -24,11 +25,39 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MissionRecord"]
+from mavwire import MissionItem
+
+__all__ = ["MissionRecord", "upload_row", "item_of_upload_row"]
 
 
 def _f(x) -> float | None:
     return None if x is None else float(x)
+
+
+def _num(x: float) -> str:
+    """``x`` (a float32 value, as an item holds it) in the fewest digits that give it back as float32."""
+    if x.is_integer():
+        return str(int(x))
+    short = str(np.float32(x))
+    return short if float(np.float32(float(short))) == x else repr(x)
+
+
+def upload_row(it) -> str:
+    """A mission item of an upload, compact: "command frame param1 param2 param3 param4 x_degE7 y_degE7 z_m"
+    (the float32 values exactly, in the fewest digits; ``autocontinue`` after them unless 1)."""
+    row = [str(it.command), str(it.frame), *(_num(float(v)) for v in (it.param1, it.param2, it.param3, it.param4)),
+           str(it.x_degE7), str(it.y_degE7), _num(float(it.z_m))]
+    return " ".join(row + ([] if it.autocontinue == 1 else [str(it.autocontinue)]))
+
+
+def item_of_upload_row(seq: int, row: str) -> MissionItem:
+    """The :class:`mavwire.MissionItem` of :func:`upload_row` ``row`` at plan seq ``seq``."""
+    f = row.split()
+    if len(f) not in (9, 10):
+        raise ValueError(f"upload item {row!r}: expected 9 or 10 fields")
+    return MissionItem(seq=seq, command=int(f[0]), frame=int(f[1]), param1=float(f[2]), param2=float(f[3]),
+                       param3=float(f[4]), param4=float(f[5]), x_degE7=int(f[6]), y_degE7=int(f[7]), z_m=float(f[8]),
+                       autocontinue=int(f[9]) if len(f) == 10 else 1)
 
 
 def _survey_team(t) -> dict:
@@ -67,6 +96,7 @@ class MissionRecord:
     threats: list[dict] = field(default_factory=list)  # pop-up radars found in flight
     probes: list[dict] = field(default_factory=list)  # strike members flown at v_max to measure it
     egress: dict[int, list] = field(default_factory=dict)  # per vehicle, every egress path it was sent (last flown)
+    uploads: list[dict] = field(default_factory=list)  # every mission a vehicle took, in order (uploaded())
     succeeded: bool | None = None  # None: the run did not end (yet)
     outcome: str = ""  # why it ended: "mission complete", or what failed
 
@@ -87,7 +117,7 @@ class MissionRecord:
                    link_stats=dict(d["link_stats"]), mission_zero_boot_s=ints(d.get("mission_zero_boot_s")),
                    missions=ints(d.get("missions")), succeeded=out.get("succeeded"), outcome=out.get("why", ""),
                    threats=list(d.get("threats") or []), egress=ints(d.get("egress")),
-                   probes=list(d.get("probes") or []))
+                   probes=list(d.get("probes") or []), uploads=list(d.get("uploads") or []))
 
     def finish(self, succeeded: bool, why: str) -> None:
         self.succeeded, self.outcome = bool(succeeded), why
@@ -155,6 +185,16 @@ class MissionRecord:
     def link_event(self, vid: int, what: str, t_s) -> None:
         self.links.append({"vehicle": vid, "event": what, "t_s": _f(t_s)})
 
+    def uploaded(self, vid: int, t_s, purpose: str, reason, items, *, home=None) -> None:
+        """Vehicle ``vid`` took ``items`` (plan items, as sent) asked for at mission time ``t_s``:
+        ``purpose`` strike / survey / region / egress, ``reason`` the strike plan's (initial, fault,
+        ...; None for the others), ``home`` (lat_degE7, lon_degE7, alt_m) the home it flies from (its base). Each item is one
+        line of text, :func:`upload_row`."""
+        self.uploads.append({"t_s": _f(t_s), "vehicle": int(vid), "purpose": str(purpose),
+                             "reason": None if reason is None else str(reason),
+                             "home": None if home is None else [int(home[0]), int(home[1]), float(home[2])],
+                             "items": [upload_row(it) for it in items]})
+
     def upload_latency(self, reason: str, ms: float) -> None:
         self.upload_latency_ms.append({"reason": reason, "ms": ms})
 
@@ -206,6 +246,7 @@ class MissionRecord:
             "start_uncertainty_s": self.start_uncertainty_s, "link_stats": self.link_stats,
             "mission_zero_boot_s": {str(k): v for k, v in sorted(self.mission_zero_boot_s.items())},
             "missions": {str(k): v for k, v in sorted(self.missions.items())},
+            "uploads": self.uploads,
             "threats": self.threats, "probes": self.probes, "egress": {str(k): v for k, v in sorted(self.egress.items())},
             "tracks": {str(k): [list(p) for p in v] for k, v in self.tracks.items()},
         }
