@@ -1,5 +1,5 @@
 """Tests of gcs.sweep_engine, gcs.sweep_tasks and gcs.sweep_results: the same rows wherever the runs
-ran (a 2-worker LocalCluster, an existing cluster, this process), failures as rows, a sweep killed
+ran (a 2-worker and a 1-worker LocalCluster, an existing cluster, this process), failures as rows, a sweep killed
 half-way and resumed to the same result, and results of another study never mixed in.
 
 Clusters bind 127.0.0.1 and are closed by the test that starts them; studies are small.
@@ -80,14 +80,16 @@ def in_process(s, path):
     return out
 
 
-def test_a_local_cluster_gives_the_rows_of_an_in_process_run(tmp_path):
+def test_a_2_worker_local_cluster_gives_the_rows_of_a_1_worker_one_and_of_an_in_process_run(tmp_path):
     s = study(ROLLOUTS)
     here = in_process(s, tmp_path / "here.parquet")
-    there = run_sweep(s, tmp_path / "there.parquet", SweepSettings(workers=2, batch=3, progress=False))
-    assert there.complete and there.where == "LocalCluster" and there.workers == 2 and there.ran == s.size
-    assert rows_of(there.table) == rows_of(here.table)
-    assert rows_of(pq.read_table(tmp_path / "there.parquet")) == rows_of(here.table)
-    assert not (tmp_path / "there.parquet.parts").exists()
+    one = run_sweep(s, tmp_path / "one.parquet", SweepSettings(workers=1, batch=3, progress=False))
+    two = run_sweep(s, tmp_path / "two.parquet", SweepSettings(workers=2, batch=3, progress=False))
+    for out, n in ((one, 1), (two, 2)):
+        assert out.complete and out.where == "LocalCluster" and out.workers == n and out.ran == s.size
+    assert rows_of(two.table) == rows_of(one.table) == rows_of(here.table)
+    assert rows_of(pq.read_table(tmp_path / "two.parquet")) == rows_of(pq.read_table(tmp_path / "one.parquet"))
+    assert not (tmp_path / "two.parquet.parts").exists() and not (tmp_path / "one.parquet.parts").exists()
     assert [r["index"] for r in here.table.to_pylist()] == list(range(s.size))
     assert len({r["decisions"] for r in here.table.to_pylist()}) >= 1 and not any(here.table["error"].to_pylist())
 
