@@ -188,8 +188,8 @@ class MissionRecord:
     def uploaded(self, vid: int, t_s, purpose: str, reason, items, *, home=None) -> None:
         """Vehicle ``vid`` took ``items`` (plan items, as sent) asked for at mission time ``t_s``:
         ``purpose`` strike / survey / region / egress, ``reason`` the strike plan's (initial, fault,
-        ...; None for the others), ``home`` (lat_degE7, lon_degE7, alt_m) the home it flies from (its base). Each item is one
-        line of text, :func:`upload_row`."""
+        ...; None for the others), ``home`` (lat_degE7, lon_degE7, alt_m) the home it flies from
+        (its base). Each item is one line of text, :func:`upload_row`."""
         self.uploads.append({"t_s": _f(t_s), "vehicle": int(vid), "purpose": str(purpose),
                              "reason": None if reason is None else str(reason),
                              "home": None if home is None else [int(home[0]), int(home[1]), float(home[2])],
