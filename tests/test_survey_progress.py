@@ -10,7 +10,7 @@ import pytest
 import shapely
 
 from gcs.mission_config import MissionConfig
-from gcs.survey_phase import Candidate, plan_survey
+from gcs.survey_orders import Candidate, plan_survey
 from gcs.telemetry import plane_km
 from planner.scenario import load_scenario
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
