@@ -5,7 +5,9 @@ faults (loss of effectiveness: a vehicle's AIRSPEED_MAX falls, thesis 3.4.2) and
 or regain, simultaneous arrival (:mod:`gcs.arrival`), the vehicles dropped from the team sent
 to the border region, then the surveillance phase (:mod:`gcs.survey_phase`, eq. 4.1); pop-up
 radars found in flight (:mod:`gcs.popup_threats`, a re-plan like a fault's) and the vehicles sent
-home by planned egress paths (:mod:`gcs.egress_flight`).
+home by planned egress paths (:mod:`gcs.egress_flight`). Its parts: the strike and survey phases
+(:mod:`gcs.strike_phase`, :mod:`gcs.survey_phase`), faults (:mod:`gcs.fault_watch`), link loss and
+regain (:mod:`gcs.link_response`), the uploads, their outcomes and the starts (:mod:`gcs.mission_handover`).
 
 ``handle(event, snapshot, now)`` takes a telemetry event (:mod:`gcs.telemetry`) or an outcome
 of an earlier action (:mod:`gcs.mission_actions`); ``poll(snapshot, now)`` runs the clock's
@@ -22,7 +24,6 @@ the faulty vehicle's stamp, the others' positions extrapolated to it.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from typing import Callable
 
@@ -32,12 +33,13 @@ from gcs.arrival import passing_time_s
 from gcs.egress_flight import EgressFlight
 from gcs.fleet_snapshot import FleetSnapshot
 from gcs.limits import adopt_limits
+from gcs.link_response import NO_STRIKE_LINK, LinkResponse
 from gcs.listeners import EventLogged, StatusTick, VehicleStatus
 from gcs.mission_config import Member, MissionConfig
+from gcs.mission_handover import FIRST_WP_SEQ, MissionHandover
 from gcs.phases import Phase
 from gcs.popup_threats import PopupThreats
 from gcs.report import MissionRecord
-from gcs.resume import item_row
 from gcs.resume import resume as resume_mission
 from gcs.speed_probe import SpeedProbes
 from gcs.strike_phase import StrikeFlight
@@ -46,16 +48,11 @@ from gcs.telemetry_events import FlightData, LimitsChanged, LinkLost, LinkRegain
 from planner.rendezvous import PlanReason, RendezvousPlanner
 from planner.scenario import Scenario
 
-__all__ = ["MissionCore"]
-
-
-#: said when the last strike vehicle in contact is lost: from then on the central GCS cannot re-plan
-NO_STRIKE_LINK = ("no link to any strike vehicle: the GCS can neither see a fault nor upload a re-plan, so a fault "
-                  "from now on cannot be flown (the vehicles fly the plan in force until a link is back)")
+__all__ = ["MissionCore", "NO_STRIKE_LINK"]
 
 
 class MissionCore:
-    FIRST_WP_SEQ = 1  # strike missions: a DO_CHANGE_SPEED first, then the waypoints
+    FIRST_WP_SEQ = FIRST_WP_SEQ  # strike missions: a DO_CHANGE_SPEED first, then the waypoints
 
     def __init__(self, scenario: Scenario, config: MissionConfig | None = None, *,
                  planner: RendezvousPlanner | None = None, perf_clock: Callable[[], float] = time.perf_counter):
@@ -75,6 +72,7 @@ class MissionCore:
         self.survey = SurveyFlight(self, perf_clock)
         self.egress = EgressFlight(self)  # vehicles sent home (gcs.egress_flight)
         self.threats = PopupThreats(self)  # radars found in flight (gcs.popup_threats)
+        self.links = LinkResponse(self)  # link loss and regain (gcs.link_response)
         self.tracks: dict[int, list[tuple[float, float, float]]] = {vid: [] for vid in self.members}
         self.strike_done = False
         self.strike_failed = False
@@ -82,18 +80,18 @@ class MissionCore:
         self.requests: list[act.ReplanRequest] = []
         self.survey_due = False
         self.all_lost_since_s: float | None = None  # GCS clock: every strike vehicle lost since
-        self.uploading = 0  # uploads in flight
         self.fault_seen_at_s: float | None = None  # GCS clock of the first fault not yet planned for
         self._last_control_s = float("-inf")
         self._team_t_s = 0.0  # the last team_time() of a vehicle in contact
         self._out: list = []
         self._on_vehicle = {LimitsChanged: self._on_limits, MissionItemReached: self._on_reached,
-                            LinkLost: self._on_link_lost, LinkRegained: self._on_link_regained,
+                            LinkLost: self.links.on_lost, LinkRegained: self.links.on_regained,
                             FlightData: self.faults.on_flight_data}
         self._on_vehicle[ThreatReported] = self.threats.on_threat
-        self._on_outcome = {act.UploadsDone: self._on_uploads_done, act.MissionsStarted: self._on_started,
-                            act.SpeedChanged: self._on_speed_changed, act.UploadTaken: self._on_upload_taken}
-        self._begun_early: dict[int, set] = {}  # id of an UploadMissions -> the vehicles begun before it was done
+        self.handover = MissionHandover(self)  # uploads and starts (gcs.mission_handover)
+        self._on_outcome = {act.UploadsDone: self.handover.on_uploads_done, act.MissionsStarted:
+                            self.handover.on_started, act.SpeedChanged: self._on_speed_changed,
+                            act.UploadTaken: self.handover.on_upload_taken}
 
     # ------------------------------------------------------------------ the core's three entries
 
@@ -238,164 +236,20 @@ class MissionCore:
         if self.strike_done:
             self.survey.on_limits(m, ev, snap, now)  # a surveillance re-plan of what is left
 
-    def _on_link_lost(self, m: Member, ev: LinkLost, snap: FleetSnapshot, now: float) -> None:
-        if m.phase == Phase.LOST:
-            return
-        self.watch.let_go(m.id)
-        prev, m.phase = m.phase, Phase.LOST
-        t_s = self.team_time(snap)
-        self.record.link_event(m.id, "lost", t_s)
-        self.say(f"UAV{m.id} link lost (silent {ev.silent_s:.1f} s)", t_s)
-        if prev == Phase.STRIKE:
-            self.requests.append(act.ReplanRequest(PlanReason.LINK_LOSS, m.id))
-        if prev.in_strike and not self.strike_done and not any(x.phase.in_strike for x in self.members.values()):
-            self.say(NO_STRIKE_LINK, t_s)  # a GCS link cut: the team cannot re-plan (docs/distributed.md)
-        if self.strike_done:
-            self.survey.on_lost(m, prev, now)
-        self._check_phase_end(snap)
+    # ------------------------------------------------------------------ outcomes (gcs.mission_handover)
 
-    def _on_link_regained(self, m: Member, ev: LinkRegained, snap: FleetSnapshot, now: float) -> None:
-        if m.phase != Phase.LOST:
-            return
-        t_s = self.team_time(snap)
-        self.record.link_event(m.id, "regained", t_s)
-        self.say(f"UAV{m.id} link regained after {ev.outage_s:.1f} s", t_s)
-        s = snap.get(m.id)
-        if s is not None:
-            m.take_limits(s.v_min_mps, s.v_max_mps, s.sensor_range_m)
-        if self.egress.phase_of(m.id) is not None:
-            m.phase = self.egress.phase_of(m.id)  # it flew on with its egress mission: still sent home
-        elif not self.strike_done:
-            m.phase = Phase.WAITING
-            self.requests.append(act.ReplanRequest(PlanReason.LINK_REGAINED, m.id))
-        elif self.survey.plan_in_force is None:
-            m.phase = Phase.ARRIVED
-        else:
-            self.survey.on_regained(m, snap, now)
-
-    # ------------------------------------------------------------------ outcomes
+    @property
+    def uploading(self) -> int:
+        """Uploads in flight."""
+        return self.handover.in_flight
 
     def upload(self, missions: dict, purpose: act.UploadPurpose, reason: PlanReason | None = None,
                first: bool = False) -> None:
-        self.uploading += 1
-        self.emit(act.UploadMissions(missions, purpose, reason, first))
-
-    def _on_upload_taken(self, ev: act.UploadTaken, snap: FleetSnapshot, now: float) -> None:
-        """A re-planned strike mission accepted by one vehicle: it flies it now (its start, and
-        the arrival control by it), not when its read back or the slowest vehicle's upload is done."""
-        req = ev.request
-        if req.first or req.purpose != act.UploadPurpose.STRIKE or ev.sysid not in req.missions:
-            return
-        begun = self._begun_early.setdefault(id(req), set())
-        if ev.sysid in begun:
-            return
-        begun.add(ev.sysid)
-        self.record.missions[self.by_sysid[ev.sysid].id] = [item_row(it) for it in req.missions[ev.sysid]]
-        self.strike.adopt((ev.sysid,))
-        self.faults.plan_speeds_commanded((ev.sysid,), snap, None)
-        self._begin((ev.sysid,), snap)
-
-    def _begin(self, sysids, snap: FleetSnapshot) -> None:
-        """Start what these vehicles took: at their first items, or past those a strike vehicle
-        flew by while its mission uploaded (:meth:`gcs.strike_phase.StrikeFlight.joins`)."""
-        starts = dict(self._starts(sysids, snap, all_of_them=False))
-        at = self.strike.joins(sysids, snap)  # passed its first waypoints while the mission uploaded
-        for s in sysids:
-            if s in at:
-                starts[s] = act.join_by(snap.get(self.by_sysid[s].id))
-            elif starts.get(s) in (act.StartBy.SET_CURRENT, act.StartBy.SET_CURRENT_AND_START) and \
-                    self.by_sysid[s].phase == Phase.STRIKE:
-                # its first waypoint, not the speed item before it (the plan's speed went at once):
-                # the vehicle stays on a waypoint long enough for MISSION_CURRENT to confirm the set
-                at[s] = self.FIRST_WP_SEQ
-        if starts:
-            self.emit(act.StartMissions(tuple(sorted(starts.items())), at=tuple(sorted(at.items()))))
+        self.handover.upload(missions, purpose, reason, first)
 
     def join_seq_now(self, sysid: int, snap: FleetSnapshot) -> int | None:
-        """The plan seq a strike vehicle begun on its re-planned mission joins at now (a lost
-        set-current is re-sent there: the vehicle flew on meanwhile); None for any other."""
-        m = self.by_sysid.get(sysid)
-        if m is None or m.phase != Phase.STRIKE or self.strike.pending.get(sysid) is not None:
-            return None
-        return self.strike.joins((sysid,), snap).get(sysid, self.FIRST_WP_SEQ)
-
-    def _on_uploads_done(self, ev: act.UploadsDone, snap: FleetSnapshot, now: float) -> None:
-        self.uploading = max(0, self.uploading - 1)
-        req = ev.request
-        begun = self._begun_early.pop(id(req), set())
-        t_s = None if req.first else self.team_time(snap)
-        again = {s: req.missions[s] for s in ev.failed if self.by_sysid[s].phase != Phase.LOST}
-        if again and req.attempt < self.config.upload_attempts:  # a lossy link: ask again
-            self.say(f"mission upload to system(s) {sorted(again)} not verified (attempt {req.attempt}): again", t_s)
-            self.uploading += 1
-            self.emit(dataclasses.replace(req, missions=dict(req.missions) if req.first else again,
-                                          attempt=req.attempt + 1))
-            if req.first:
-                return
-            ev = dataclasses.replace(ev, request=dataclasses.replace(req, missions={
-                s: m for s, m in req.missions.items() if s not in again}), failed={})
-            req = ev.request
-        for sysid, err in sorted(ev.failed.items()):
-            self.say(f"mission upload to system {sysid} failed ({err}); it keeps its mission in force", t_s)
-        for sysid in ev.took:
-            self.record.missions[self.by_sysid[sysid].id] = [item_row(it) for it in req.missions[sysid]]
-        if req.purpose == act.UploadPurpose.STRIKE:
-            self.strike.adopt(ev.took, failed=ev.failed)
-        if req.purpose == act.UploadPurpose.SURVEY:
-            self.survey.adopt(req.missions, ev.took, ev.failed, self.team_time(snap))
-        if req.purpose == act.UploadPurpose.STRIKE:
-            self.record.upload_latency(str(req.reason), ev.elapsed_ms)
-        if req.first:
-            if ev.failed:
-                self._finish(False, "the initial missions could not be uploaded to every vehicle")
-            else:
-                self.emit(act.StartMissions(self._starts(req.missions, snap, all_of_them=True), mission_zero=True))
-            return
-        if req.purpose == act.UploadPurpose.STRIKE:
-            self.faults.plan_speeds_commanded([s for s in ev.took if s not in begun], snap, None)
-        if req.purpose == act.UploadPurpose.STRIKE and self.fault_seen_at_s is not None:
-            # fault PARAM_VALUE -> all new missions acknowledged
-            self.record.fault_latency_ms.append(1000.0 * (now - self.fault_seen_at_s))
-            self.fault_seen_at_s = None
-        for sysid in ev.failed:  # no lanes: it cannot take part
-            m = self.by_sysid[sysid]
-            if req.purpose == act.UploadPurpose.SURVEY and m.phase == Phase.SURVEY:
-                m.phase = Phase.STANDBY
-        if req.purpose == act.UploadPurpose.STRIKE:
-            self._begin([s for s in ev.took if s not in begun], snap)
-        else:
-            starts = self._starts(ev.took, snap, all_of_them=False)
-            if starts:
-                self.emit(act.StartMissions(starts))
-        if req.purpose == act.UploadPurpose.SURVEY:
-            self._check_phase_end(snap)
-            if self.config.survey_speedup is not None and not self.record.surveillance.get("replans"):
-                self.emit(act.SetSpeedup(self.config.survey_speedup))
-
-    def _starts(self, sysids, snap: FleetSnapshot, *, all_of_them: bool) -> tuple:
-        """How each vehicle begins its new mission (:func:`gcs.mission_actions.start_by`)."""
-        out = ((s, act.start_by(snap.get(self.by_sysid[s].id), all_of_them)) for s in sysids)
-        return tuple((s, by) for s, by in out if by is not None)
-
-    def _on_started(self, ev: act.MissionsStarted, snap: FleetSnapshot, now: float) -> None:
-        self.record.start_uncertainty_s = max(self.record.start_uncertainty_s, ev.start_uncertainty_s)
-        req = ev.request
-        if ev.failed and req.attempt < self.config.upload_attempts:  # a lossy link: ask again
-            self.say(f"system(s) {sorted(ev.failed)} did not answer the start (attempt {req.attempt}): again")
-            self.emit(dataclasses.replace(req, starts=tuple((s, by) for s, by in req.starts if s in ev.failed),
-                                          attempt=req.attempt + 1))
-            if req.mission_zero and len(ev.failed) == len(req.starts):
-                return
-            ev = dataclasses.replace(ev, failed={}, request=dataclasses.replace(
-                req, starts=tuple((s, by) for s, by in req.starts if s not in ev.failed)))
-        for sysid, err in sorted(ev.failed.items()):
-            self.say(f"system {sysid} did not start its mission: {err}")
-        if ev.request.mission_zero:
-            if ev.failed:
-                self._finish(False, "the initial missions could not be started on every vehicle")
-            elif ev.request.attempt == 1:
-                self.say("missions uploaded, verified and started", 0.0)
-        self.faults.plan_speeds_commanded(ev.request.sysids, snap, 0.0 if ev.request.mission_zero else None)
+        """:meth:`gcs.mission_handover.MissionHandover.join_seq_now`."""
+        return self.handover.join_seq_now(sysid, snap)
 
     def _on_speed_changed(self, ev: act.SpeedChanged, snap: FleetSnapshot, now: float) -> None:
         m = self.by_sysid.get(ev.sysid)

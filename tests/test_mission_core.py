@@ -601,14 +601,14 @@ def test_missions_begin_as_the_autopilot_documents():
     auto = {vid: dataclasses.replace(s, mode=FlightMode.AUTO, keeps_index_on_upload=True, mission_active=True)
             for vid, s in snap.vehicles.items()}
     # flying AUTO on an autopilot that keeps its index across uploads: jump to the first item
-    assert core._starts(up.missions, FleetSnapshot(1.0, auto), all_of_them=False) == tuple(
+    assert core.handover.starts(up.missions, FleetSnapshot(1.0, auto), all_of_them=False) == tuple(
         (s, act.StartBy.SET_CURRENT) for s in up.missions)
     # its mission complete (RTL after the last item): set the first item, then start
     done = {vid: dataclasses.replace(s, mode=FlightMode.RTL, mission_active=False) for vid, s in auto.items()}
-    assert {b for _, b in core._starts(up.missions, FleetSnapshot(1.0, done), all_of_them=False)} == {
+    assert {b for _, b in core.handover.starts(up.missions, FleetSnapshot(1.0, done), all_of_them=False)} == {
         act.StartBy.SET_CURRENT_AND_START}
     # an autopilot that switches on acceptance, flying its mission: nothing to do
-    assert core._starts(up.missions, snap, all_of_them=False) == ()
+    assert core.handover.starts(up.missions, snap, all_of_them=False) == ()
 
 
 def test_a_fault_no_vehicle_reports_is_detected_from_its_telemetry_and_replanned():
