@@ -25,15 +25,14 @@ at most ``max_rate_hz`` times a second (trails at most ``trail_rate_hz``), so th
 loop can call them at any rate without waiting on the browser.  GUI callbacks
 (``on_fault(vehicle_id, k)``, ``on_sensor_fault(vehicle_id, m)``, ``on_repair(vehicle_id)``,
 ``on_speedup(x)``, ``on_pause(paused)``) run on viser's worker threads; the GCS wraps them
-with ``loop.call_soon_threadsafe``.  The server binds 127.0.0.1 unless told otherwise; a
-port that is taken is an error (:class:`PortInUse`), never silently the next one; ``stop()``
-frees the port.
+with ``loop.call_soon_threadsafe``.  The server (:mod:`gcs.viewer_server`) binds 127.0.0.1
+unless told otherwise; a port that is taken is an error (:class:`PortInUse`), never silently
+the next one; ``stop()`` frees the port.
 """
 
 from __future__ import annotations
 
 import logging
-import socket
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -48,6 +47,7 @@ from gcs.viewer_mailbox import Mailbox
 from gcs.viewer_nodes import SceneNodes
 from gcs.viewer_panel import Panel, PanelText
 from gcs.viewer_records import MissionSummary, PanelStatus, VehiclePose, VehicleRow, checked_pose
+from gcs.viewer_server import PortInUse, ViewerServer
 from gcs.viewer_scene import SceneSpec, add_radar, draw_remaining, draw_scene, remaining_segments, scene_spec
 from gcs.viewer_style import CAMERA_PRESETS, LAYERS, SPEEDUP_PRESETS, VEHICLE_COLOURS
 from gcs.viewer_vehicles import VehicleLayer, polylines_by_vehicle
@@ -58,15 +58,6 @@ __all__ = ["MissionViewer", "PortInUse", "VehiclePose", "VehicleRow", "MissionSu
 log = logging.getLogger(__name__)
 
 _PATH_KINDS = ("planned", "candidate")
-
-
-class PortInUse(OSError):
-    """The viewer's port is taken by another program (viser would have moved to the next one)."""
-
-
-def _loopback(host: str) -> str:
-    """Where to reach a server bound to ``host`` from this machine."""
-    return "127.0.0.1" if host in ("0.0.0.0", "") else ("::1" if host == "::" else host)
 
 
 class MissionViewer:
@@ -96,23 +87,18 @@ class MissionViewer:
         max_trail_points: int = 2000,
         title: str = "uavcoord",
     ) -> None:
-        if not (0 <= int(port) <= 65535):
-            raise ValueError(f"port: expected 0..65535, got {port}")
+        self._net = ViewerServer(host, port, title)  # ValueError on a bad port
         if not (max_rate_hz > 0 and trail_rate_hz > 0):
             raise ValueError("max_rate_hz, trail_rate_hz: expected positive rates")
         if max_trail_points < 16:
             raise ValueError(f"max_trail_points: expected >= 16, got {max_trail_points}")
-        self._host = str(host)
-        self._port_requested = int(port)
         self._period_s = 1.0 / float(max_rate_hz)
         self._trail_period_s = 1.0 / float(trail_rate_hz)
-        self._title = title
         self._mail = Mailbox()
         self._server = None  # viser.ViserServer once started
         self._thread: threading.Thread | None = None
         self._started = False
         self._stopped = False
-        self._port: int | None = None
         # Drawn on the viewer thread only:
         self._nodes = SceneNodes()
         self._vehicles = VehicleLayer(self._nodes, max_points=max_trail_points)
@@ -129,36 +115,20 @@ class MissionViewer:
         """Start the viser server and the viewer thread; returns self."""
         if self._started:
             raise RuntimeError("MissionViewer.start(): already started (a viewer runs once)")
-        import viser  # local: `planner`-only users never pay for it
-
         self._started = True
-        self._server = viser.ViserServer(host=self._host, port=self._port_requested,
-                                         label=self._title, verbose=False)
-        self._port = int(self._server.get_port())
-        if self._port_requested and self._port != self._port_requested:  # viser moved on: it was taken
-            self._server.stop()
+        try:
+            self._server = self._net.open()
+        except PortInUse:
             self._stopped = True
-            raise PortInUse(f"port {self._port_requested} on {self._host} is already in use")
-        scene = self._server.scene
-        scene.set_up_direction("+z")
-        # No shadows: a km-scale map does not need them and they double the render cost
-        # (software WebGL in CI renders every frame on the CPU).
-        scene.configure_default_lights(enabled=True, cast_shadow=False)
-        scene.configure_environment_map(hdri=None)  # no HDR lighting to build
-        scene.add_light_ambient("/lights/ambient", intensity=1.6)
-        self._nodes.scene = scene
+            raise
+        self._nodes.scene = self._server.scene
         self._panel.build(self._server)
         self._thread = threading.Thread(target=self._run, name="uavcoord-viewer", daemon=True)
         self._thread.start()
         return self
 
     def stop(self, *, timeout_s: float = 10.0) -> None:
-        """Stop the viewer thread and the server; the port is free when this returns.
-
-        viser's own ``stop()`` can take several seconds while a browser holds idle
-        connections (Chromium keeps pre-connected sockets open); it runs on a helper
-        thread and this returns as soon as the listening socket is closed.
-        """
+        """Stop the viewer thread and the server; the port is free when this returns (or at the timeout)."""
         self._mail.close()
         if not self._started or self._stopped:
             self._stopped = True
@@ -167,18 +137,7 @@ class MissionViewer:
         deadline = time.monotonic() + timeout_s  # one budget for the thread and the server
         if self._thread is not None:
             self._thread.join(timeout=timeout_s)
-        stopper = threading.Thread(target=self._server.stop, name="uavcoord-viewer-stop", daemon=True)
-        stopper.start()
-        while stopper.is_alive() and time.monotonic() < deadline:
-            stopper.join(0.02)
-            if not self._listening():
-                break
-
-    def _listening(self) -> bool:
-        host = _loopback(self._host)
-        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as s:
-            s.settimeout(0.2)
-            return s.connect_ex((host, self.port)) == 0
+        self._net.close(deadline)
 
     def __enter__(self) -> "MissionViewer":
         return self.start() if not self._started else self
@@ -189,17 +148,12 @@ class MissionViewer:
     @property
     def port(self) -> int:
         """The bound TCP port (after ``start()``)."""
-        if self._port is None:
-            raise RuntimeError("MissionViewer.port: not started")
-        return self._port
+        return self._net.port
 
     @property
     def url(self) -> str:
         """``http://host:port`` of the running view (loopback when bound to 0.0.0.0)."""
-        host = "127.0.0.1" if self._host in ("0.0.0.0", "") else self._host
-        if ":" in host and not host.startswith("["):
-            host = f"[{host}]"
-        return f"http://{host}:{self.port}"
+        return self._net.url
 
     @property
     def server(self):
