@@ -42,6 +42,7 @@ class UploadMissions:
     reason: PlanReason | None = None  # the strike plan's reason
     first: bool = False  # the initial missions: every vehicle must take its own
     attempt: int = 1  # the core asks again for the vehicles that did not take theirs (a lossy link)
+    t_s: float | None = None  # mission time when asked (the report's record of the upload)
 
 
 class StartBy(enum.Enum):

@@ -30,6 +30,7 @@ from gcs import mission_actions as act
 from gcs.fleet_snapshot import FleetSnapshot
 from gcs.phases import Phase
 from gcs.resume import item_row
+from gcs.upload_record import record_upload
 from planner.rendezvous import PlanReason
 
 if TYPE_CHECKING:
@@ -49,7 +50,7 @@ class MissionHandover:
     def upload(self, missions: dict, purpose: act.UploadPurpose, reason: PlanReason | None = None,
                first: bool = False) -> None:
         self.in_flight += 1
-        self.core.emit(act.UploadMissions(missions, purpose, reason, first))
+        self.core.emit(act.UploadMissions(missions, purpose, reason, first, t_s=self.core._team_t_s))
 
     def join_seq_now(self, sysid: int, snap: FleetSnapshot) -> int | None:
         """The plan seq a strike vehicle begun on its re-planned mission joins at now (a lost
@@ -154,6 +155,7 @@ class MissionHandover:
             core.say(f"mission upload to system {sysid} failed ({err}); it keeps its mission in force", t_s)
         for sysid in ev.took:
             core.record.missions[core.by_sysid[sysid].id] = [item_row(it) for it in req.missions[sysid]]
+            record_upload(core.record, core.scenario, core.by_sysid[sysid].id, req, req.missions[sysid])
         if req.purpose == act.UploadPurpose.STRIKE:
             core.strike.adopt(ev.took, failed=ev.failed)
         if req.purpose == act.UploadPurpose.SURVEY:
