@@ -15,7 +15,7 @@
   wake-up of the loop, into a receive buffer enlarged for bursts.
 - Every datagram is decoded by :class:`gcs.mavlink_codec.DatagramDecoder` (one parser per peer
   address, reset at every datagram); what it rejects is counted by reason in
-  :class:`LinkStats`, and nothing a peer sends raises out of the protocol.
+  :class:`LinkStats` (:mod:`gcs.link_stats`), and nothing a peer sends raises out of the protocol.
 - Routes and pins (:mod:`gcs.address_pins`): system S is believed only from the source (link
   and address) of its first accepted message; ``send(msg, sysid=S)`` goes there (or to the
   ``connect`` targets while S is unknown).  Another source claiming to be S is dropped,
@@ -37,16 +37,16 @@ import asyncio
 import dataclasses
 import logging
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from gcs.address_pins import AddressPins, Claimant, PinVerdict
+from gcs.address_pins import AddressPins, PinVerdict
 from gcs.endpoints import EXPECTED_FORMS, Endpoint, EndpointMode, free_udp_port, parse_endpoint
 from gcs.frame_codec import FramePacker
-from gcs.mavlink_codec import DatagramDecoder, DecodeCounts, check_signing_key, new_codec
+from gcs.link_stats import LINK_COUNTS, LinkStats
+from gcs.mavlink_codec import DatagramDecoder, check_signing_key, new_codec
 from gcs.tcp_links import RECONNECT_S, StreamConnection
 from gcs.telemetry import LINK_LOST_S
 from gcs.tlog import TlogWriter
@@ -78,38 +78,6 @@ def _describe_source(source) -> str:
     """A pin's (protocol, address) source as the operator reads it: 'HOST:PORT via ENDPOINT'."""
     proto, addr = source
     return f"{addr[0]}:{addr[1]} via {proto.endpoint}"
-
-
-@dataclass(frozen=True)
-class LinkStats:
-    datagrams_in: int = 0
-    datagrams_out: int = 0
-    messages_in: int = 0  # accepted packets
-    messages_out: int = 0
-    bad_datagrams: int = 0  # datagrams that yielded no accepted packet
-    bad_packets: int = 0  # bad prefix / CRC / length / truncated
-    unknown_messages: int = 0  # valid framing, message id not in the dialect
-    foreign_messages: int = 0  # from our own system id, or addressed to another system
-    unsigned_rejected: int = 0  # signing on, packet unsigned
-    bad_signature_rejected: int = 0  # signing on, wrong key or altered bytes
-    replay_rejected: int = 0  # signing on, genuine but not later than its stream's last packet
-    stale_stream_rejected: int = 0  # signing on, genuine, a new stream over a minute behind our time
-    impostor_messages: int = 0  # claiming a system pinned at another source (gcs.address_pins)
-    handler_errors: int = 0  # exceptions raised by message handlers (logged, swallowed)
-    socket_errors: int = 0
-    unroutable: int = 0  # send() to a system with no known address and no connect target
-    impostors: tuple[Claimant, ...] = ()  # each source that claimed a system pinned elsewhere, once
-
-    @property
-    def dropped(self) -> int:
-        return (self.bad_packets + self.unknown_messages + self.foreign_messages + self.unsigned_rejected
-                + self.bad_signature_rejected + self.replay_rejected + self.stale_stream_rejected
-                + self.impostor_messages)
-
-
-#: the counts the link keeps itself (the rest are the decoder's, and the pins' claimants)
-_LINK_COUNTS = tuple(f.name for f in dataclasses.fields(LinkStats)
-                     if f.name not in {g.name for g in dataclasses.fields(DecodeCounts)} | {"impostors"})
 
 
 class _Protocol:
@@ -170,7 +138,7 @@ class MavlinkLink:
         self._routes: dict[int, tuple[_Protocol, tuple]] = {}
         self._handlers: list[MessageHandler] = []
         self._heartbeat_task: asyncio.Task | None = None
-        self._counts = dict.fromkeys(_LINK_COUNTS, 0)
+        self._counts = dict.fromkeys(LINK_COUNTS, 0)
         self._open = False
 
     def __repr__(self) -> str:  # never shows the signing key

@@ -17,17 +17,19 @@ the same checks (CRC, length, message id), by :mod:`gcs.frame_codec` for the mes
 scalar fields (the mission protocol's, most telemetry) and by pymavlink for the rest.
 ``decode(peer, data)`` returns the accepted messages; malformed, truncated, unknown-id, foreign
 (from our own system id, or addressed to another system), unsigned, badly signed, replayed and
-stale-stream packets are dropped and counted by reason in :class:`DecodeCounts`.  Nothing a peer sends raises out of it.
+stale-stream packets are dropped and counted by reason in :class:`DecodeCounts` (:mod:`gcs.link_stats`).
+Nothing a peer sends raises out of it.
 """
 
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, fields
+from dataclasses import fields
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.frame_codec import decode_frame
+from gcs.link_stats import DecodeCounts
 from mavwire.signing import KEY_LEN_BYTES, MessageSigning, Verdict
 
 __all__ = ["MAX_PEERS", "signing_key_from_passphrase", "check_signing_key", "new_codec", "DecodeCounts",
@@ -61,17 +63,6 @@ def new_codec(system_id: int, component_id: int, *, signing: MessageSigning | No
     if signing is not None:
         signing.setup_encoder(mav)
     return mav
-
-
-@dataclass(frozen=True)
-class DecodeCounts:
-    bad_packets: int = 0  # bad prefix / CRC / length / truncated
-    unknown_messages: int = 0  # valid framing, message id not in the dialect
-    foreign_messages: int = 0  # from our own system id, or addressed to another system
-    unsigned_rejected: int = 0  # signing on, packet unsigned
-    bad_signature_rejected: int = 0  # signing on, wrong key or altered bytes
-    replay_rejected: int = 0  # signing on, genuine but not later than its stream's last packet
-    stale_stream_rejected: int = 0  # signing on, genuine, a new stream over a minute behind our time
 
 
 #: the count each rejecting signing verdict adds to

@@ -1,4 +1,4 @@
-"""mavwire.param_id: a parameter's name in the 16-character ``param_id``, as the GCS and the simulated vehicle read it."""
+"""mavwire.param_id: a parameter's name in the 16-character ``param_id``, as GCS and simulated vehicle read it."""
 
 from __future__ import annotations
 
