@@ -39,6 +39,12 @@ SPEED_FACTOR = 3.0  # PX4 times a mission transfer out after 5 s of its clock: 1
 WALL_LIMIT_S = 600.0
 FAULT_AFTER_S = 200.0  # vehicle seconds after the missions start: mid-strike (the plan's ETA ~600 s)
 FAULT_THRUST_N = 4.0
+#: the k (achievable / nominal top speed) such a loss may honestly be found with: at most the
+#: quadratic-drag bound sqrt(4 N / 12 N) = 0.577 (12 N reaches FW_AIRSPD_MAX = 20 m/s, 6 N ~14 m/s
+#: = 20 sqrt(1/2): drag ~ v^2 up there; induced drag only lowers the speed at 4 N), and not
+#: below FW_AIRSPD_MIN / FW_AIRSPD_MAX = 10 / 20 (PX4's TECS gives up height, not airspeed, in an
+#: underspeed); +- 0.05 for the estimate's spread and the ~ in those speeds. Measured: 0.515 +- 0.007
+K_RANGE = (10.0 / 20.0 - 0.05, (FAULT_THRUST_N / 12.0) ** 0.5 + 0.05)
 END_WAIT_S = 150.0  # wall, after the GCS ends: each vehicle flies home and lands (or holds there)
 NEAR_BASE_KM = 0.3  # a landing ends on the runway at its base
 
@@ -163,6 +169,9 @@ def test_px4_sitl_flies_the_strike_and_lands(tmp_path):
     assert text.count("v=10-20 m/s") == 3, text[-3000:]  # FW_AIRSPD_MIN / MAX, read as PX4 encodes them
     assert rep["outcome"]["succeeded"] is True, rep["outcome"]
     assert [(f["vehicle"], f["source"]) for f in rep["faults"]] == [(1, "detected")], rep["faults"]
+    (fault,) = rep["faults"]  # found after it was injected (mission time), with a k the loss can give
+    assert fault["detected_at_s"] > FAULT_AFTER_S and fault["t_s"] <= fault["detected_at_s"], fault
+    assert K_RANGE[0] < fault["value"] < K_RANGE[1], (fault, K_RANGE)
     assert "fault" in [p["reason"] for p in rep["plans"]], [p["reason"] for p in rep["plans"]]
     arrived = sorted(int(k) for k in rep["arrivals"])  # the team as flown: a member dropped by a re-plan is not
     zero = {int(k): v for k, v in rep["mission_zero_boot_s"].items()}
