@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from gcs.viewer_faults import FaultCheck, FaultKind, FaultTarget, Verdict, check_request
+from gcs.viewer_faults import REPAIR, FaultCheck, FaultKind, FaultTarget, Request, Verdict, check_request
 from gcs.viewer_records import VehicleRow
 from gcs.viewer_style import CAMERA_PRESETS, SPEEDUP_PRESETS
 
@@ -133,7 +133,7 @@ class Controls:
         g["speedup"].on_click(self._on_speedup_click)
         g["fault_button"].on_click(lambda e: self._request(FaultKind.ACTUATOR, self._gui["fault_k"].value))
         g["sensor_button"].on_click(lambda e: self._request(FaultKind.SENSOR, self._gui["sensor_m"].value))
-        g["repair_button"].on_click(lambda e: self._request(FaultKind.REPAIR, None))
+        g["repair_button"].on_click(lambda e: self._request(REPAIR, None))
 
     # -- viewer thread
 
@@ -211,7 +211,7 @@ class Controls:
             return
         _call(self._cb.on_speedup, x)
 
-    def _request(self, kind: FaultKind, value) -> None:
+    def _request(self, kind: Request, value) -> None:
         vid = self._selected
         if vid is None or not self._enabled:
             return
@@ -223,7 +223,7 @@ class Controls:
         if not check.send:
             return
         row = self._rows.get(vid)
-        if kind is FaultKind.REPAIR:
+        if kind is REPAIR:
             for k in (FaultKind.ACTUATOR, FaultKind.SENSOR):
                 self._sent[(vid, k)] = (1.0, _row_value(k, row))
             _call(self._cb.on_repair, vid)

@@ -8,7 +8,11 @@ The panel asks :func:`check_request` before it calls the GCS, and shows the answ
 - an actuator fault with k * nominal v_max below v_min is sent with a *warning*: the vehicle
   cannot fly slower than v_min, so it will fly at v_min with no speed range left;
 - a request equal to what the vehicle already has is *not sent*, and says so ("no change");
-- a repair (k = 1 and m = 1) is its own request; a vehicle with neither fault has "no change".
+- a repair (k = 1 and m = 1) is its own request (:data:`REPAIR`); a vehicle with neither fault
+  has "no change".
+
+The kinds are :class:`mavwire.faults.FaultKind`, the GCS's and the simulated vehicles' one
+vocabulary; the repair is a request, not a kind of fault.
 """
 
 from __future__ import annotations
@@ -17,16 +21,25 @@ import enum
 import math
 from dataclasses import dataclass
 
-__all__ = ["FaultKind", "Verdict", "FaultTarget", "FaultCheck", "check_request", "SAME_TOLERANCE"]
+from mavwire.faults import FaultKind
+
+__all__ = ["FaultKind", "Repair", "REPAIR", "Request", "Verdict", "FaultTarget", "FaultCheck", "check_request",
+           "SAME_TOLERANCE"]
 
 #: two multipliers closer than this are the same (the panel shows three decimals)
 SAME_TOLERANCE = 5e-4
 
 
-class FaultKind(enum.Enum):
-    ACTUATOR = "actuator"  # loss of effectiveness k (SIM_ENGINE_MUL)
-    SENSOR = "sensor"  # sensor range multiplier m (SIM_SENSOR_MUL)
-    REPAIR = "repair"  # both back to 1
+class Repair(enum.Enum):
+    """The panel's third request besides a fault of a :class:`~mavwire.faults.FaultKind`
+    (actuator k: SIM_ENGINE_MUL, sensor m: SIM_SENSOR_MUL): both back to 1. Not a fault kind."""
+
+    BOTH = "repair"
+
+
+REPAIR = Repair.BOTH
+#: what the panel may ask for: a fault of a kind, or the repair
+Request = FaultKind | Repair
 
 
 class Verdict(enum.Enum):
@@ -50,7 +63,7 @@ class FaultTarget:
 @dataclass(frozen=True)
 class FaultCheck:
     verdict: Verdict
-    kind: FaultKind
+    kind: Request
     vehicle_id: int
     value: float | None  # the multiplier to send (None for a repair: both to 1)
     message: str
@@ -64,10 +77,10 @@ def _same(a: float | None, b: float) -> bool:
     return a is not None and abs(a - b) < SAME_TOLERANCE
 
 
-def check_request(kind: FaultKind, value: float | None, target: FaultTarget) -> FaultCheck:
+def check_request(kind: Request, value: float | None, target: FaultTarget) -> FaultCheck:
     """Whether (and what) to send for ``kind`` with multiplier ``value`` to ``target``."""
     uav = f"UAV{target.id}"
-    if kind is FaultKind.REPAIR:
+    if kind is REPAIR:
         if _same(target.k, 1.0) and _same(target.sensor_mul, 1.0):
             return FaultCheck(Verdict.NO_CHANGE, kind, target.id, None, f"{uav} has no fault: no change")
         return FaultCheck(Verdict.SEND, kind, target.id, None, f"{uav}: repair requested (k = 1, sensor x1)")

@@ -16,16 +16,18 @@ views (its read-only accessors), stepping (simulated time on the dt grid, events
 io_thread (one selector thread), endpoint (UDP socket + pymavlink codec, signing, drop counters),
 tcp_link (every vehicle on one TCP server or client), kinematics (eq. 3.6, vectorised, L1
 guidance), clock (speed-up / lock-step, Instant), geo (home-centred frames), config
-(VehicleConfig, StartState, ScheduledFault, FaultKind), signing (key derivation), threats
+(VehicleConfig, StartState, ScheduledFault; FaultKind is :class:`mavwire.faults.FaultKind`, the
+GCS's too), signing (key derivation), threats
 (HiddenThreat: pop-up radars the vehicles find in flight, ThreatWatch).
 """
 
 from mavlink_sim.clock import Instant
-from mavlink_sim.config import FaultKind, ScheduledFault, StartState, VehicleConfig, parse_fault_spec
+from mavlink_sim.config import ScheduledFault, StartState, VehicleConfig, parse_fault_spec
 from mavlink_sim.endpoint import LinkCounters
 from mavlink_sim.plane_modes import PlaneMode
 from mavlink_sim.simulator import Simulator
 from mavlink_sim.threats import HiddenThreat
+from mavwire.faults import FaultKind
 
 __all__ = ["VehicleConfig", "ScheduledFault", "FaultKind", "parse_fault_spec", "Simulator", "LinkCounters",
            "PlaneMode", "StartState", "Instant", "HiddenThreat"]

@@ -27,6 +27,8 @@ import math
 import re
 from dataclasses import dataclass
 
+from mavwire.faults import FaultKind  # the GCS's vocabulary too: actuator (k), sensor (m > 0 here)
+
 __all__ = ["VehicleConfig", "StartState", "ScheduledFault", "FaultKind", "FAULT_KINDS", "parse_fault_spec", "check_fleet"]
 
 
@@ -35,13 +37,6 @@ class StartState(enum.StrEnum):
 
     AIRBORNE = "airborne"  # armed, flying LOITER around its home at its altitude (the thesis's start)
     GROUND = "ground"  # disarmed on the ground at home in MANUAL: arm, then take off (as ArduPlane boots)
-
-
-class FaultKind(enum.StrEnum):
-    """What a fault degrades (equal to its name as a string: "actuator", "sensor")."""
-
-    ACTUATOR = "actuator"  # value: loss-of-effectiveness coefficient k in (0, 1]
-    SENSOR = "sensor"  # value: sensor-range multiplier m > 0
 
 
 FAULT_KINDS = tuple(k.value for k in FaultKind)

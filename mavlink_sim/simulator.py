@@ -38,7 +38,7 @@ import numpy as np
 
 from mavlink_sim.airframe import Airframe
 from mavlink_sim.clock import Instant, SimClock
-from mavlink_sim.config import FaultKind, ScheduledFault, VehicleConfig, check_fleet
+from mavlink_sim.config import ScheduledFault, VehicleConfig, check_fleet
 from mavlink_sim.endpoint import LinkCounters, UdpEndpoint, open_endpoints
 from mavlink_sim.io_thread import IoThread
 from mavlink_sim.kinematics import Fleet
@@ -49,6 +49,7 @@ from mavlink_sim.threats import HiddenThreat, ThreatWatch
 from mavlink_sim.vehicle import SimVehicle
 from mavlink_sim.views import SimulatorViews
 from mavwire import MissionItem
+from mavwire.faults import FaultKind
 from mavwire.threat_report import format_threat_report
 
 __all__ = ["Simulator"]

@@ -48,7 +48,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from mavlink_sim import commands, telemetry
 from mavlink_sim.airframe import Airframe, KinematicState
 from mavlink_sim.clock import Instant
-from mavlink_sim.config import FaultKind, ScheduledFault, StartState, VehicleConfig
+from mavlink_sim.config import ScheduledFault, StartState, VehicleConfig
 from mavlink_sim.geo import LocalFrame
 from mavlink_sim.mission_protocol import VehicleMissionProtocol
 from mavlink_sim.mission_store import home_item
@@ -58,6 +58,7 @@ from mavlink_sim.params import ParamTable, rate_hz_of_dt
 from mavlink_sim.plane_modes import PlaneMode
 from mavlink_sim.streams import StreamSchedule
 from mavwire import MissionItem
+from mavwire.faults import FaultKind
 from mavwire.threat_report import THREAT_SEVERITY
 
 __all__ = ["SimVehicle", "PlaneMode"]

@@ -13,7 +13,8 @@ import pytest
 from browser import viewing
 from gcs.viewer import MissionViewer, VehicleRow
 from gcs.viewer_controls import fault_target
-from gcs.viewer_faults import FaultKind, FaultTarget, Verdict, check_request
+from gcs.viewer_faults import REPAIR, FaultTarget, Verdict, check_request
+from mavwire.faults import FaultKind
 from planner.scenario import load_scenario
 
 SC = load_scenario("thesis")
@@ -43,9 +44,9 @@ def test_the_same_value_again_is_no_change_and_a_repair_is_its_own_request():
     assert c.verdict is Verdict.NO_CHANGE and not c.send and "already has k = 0.545: no change" in c.message
     assert check_request(FaultKind.SENSOR, 0.8, faulty).verdict is Verdict.NO_CHANGE
     assert check_request(FaultKind.SENSOR, 0.5, faulty).verdict is Verdict.SEND
-    rep = check_request(FaultKind.REPAIR, None, faulty)
-    assert rep.verdict is Verdict.SEND and rep.kind is FaultKind.REPAIR and rep.value is None
-    assert check_request(FaultKind.REPAIR, None, HEALTHY).verdict is Verdict.NO_CHANGE
+    rep = check_request(REPAIR, None, faulty)
+    assert rep.verdict is Verdict.SEND and rep.kind is REPAIR and rep.value is None
+    assert check_request(REPAIR, None, HEALTHY).verdict is Verdict.NO_CHANGE
     unknown = FaultTarget(3)  # nothing known yet: no warning can be given, the request goes
     assert check_request(FaultKind.ACTUATOR, 0.3, unknown).verdict is Verdict.SEND
 
