@@ -5,8 +5,11 @@ tick from the client's telemetry, hands the core each telemetry event (``handle`
 (``poll``), performs the actions the core returns through :class:`gcs.vehicle_client.GcsClient`
 (uploads, starts and speed commands run as tasks, every one of which it keeps and awaits), feeds
 back their outcomes, and passes the core's news to its listeners (:mod:`gcs.listeners`: the
-console, the viewer feed, a test). Controls for a user (the viewer's buttons): :meth:`pause`,
-:meth:`resume`, :meth:`set_speedup`, :meth:`inject_fault`, :meth:`inject_sensor_fault`, :meth:`repair`.
+console, the viewer feed, a test). Controls for a user (the viewer's buttons, from
+:mod:`gcs.flight_controls`): :meth:`pause`, :meth:`resume`, :meth:`set_speedup`,
+:meth:`inject_fault`, :meth:`inject_sensor_fault`, :meth:`repair`. A mission is begun, and its
+clock's zero stamped, by :func:`gcs.mission_start.start_mission`; the tasks are a
+:class:`gcs.task_set.TaskSet`.
 
 A failure performing an action, or handling an event, is reported in the event log and never
 stops the mission; the mission fails (:class:`MissionFailed`) when the core says so (the initial
@@ -26,13 +29,15 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs import mission_actions as act
 from gcs.fleet_snapshot import FleetClocks, FleetSnapshot
+from gcs.flight_controls import FlightControls
 from gcs.listeners import Listener, MissionEnded
 from gcs.mission_config import MissionConfig
 from gcs.mission_core import MissionCore
-from gcs.phases import Phase
+from gcs.mission_start import start_mission
 from gcs.preflight import PreflightError, Target, prepare
 from gcs.report import MissionRecord
 from gcs.mission_upload import FleetUploadError
+from gcs.task_set import TaskSet
 from gcs.vehicle_client import GcsClient
 from planner.scenario import Scenario
 
@@ -40,8 +45,6 @@ __all__ = ["ExecutiveConfig", "ExecutiveError", "MissionFailed", "FlightExecutiv
 
 log = logging.getLogger(__name__)
 
-START_ANSWER_WAIT_S = 0.5  # wall: the SYSTEM_TIME stamped at a mission start
-START_SEND_YIELDS = 50  # loop turns to wait for the start command to leave
 POSITION_WAIT_S = 5.0  # wall: the first position of a discovered vehicle
 EVENT_WAIT_S = 0.2  # wall: longest sleep of the main loop
 TELEMETRY_HZ = 10.0  # vehicle time: position, attitude, air data, clock, mission progress
@@ -74,7 +77,7 @@ class ExecutiveConfig:
     preflight_timeout_s: float = 180.0  # wall: every vehicle circling its base
 
 
-class FlightExecutive:
+class FlightExecutive(FlightControls):
     """Flies one scenario with the vehicles reachable through ``client``."""
 
     def __init__(self, client: GcsClient, scenario: Scenario, config: ExecutiveConfig | None = None, *,
@@ -93,7 +96,7 @@ class FlightExecutive:
         self.paused = False
         self._resume_speedup: float | None = None
         self._started_once = False  # config.start_speedup applied
-        self._tasks: set[asyncio.Task] = set()
+        self._tasks = TaskSet(lambda name, exc: self._perform(self.core.log(f"{name} failed: {exc}")))
         self._speed_tasks: dict[int, asyncio.Task] = {}  # system id -> its speed command under way
         self._last_status_s = float("-inf")
         self._performers = {act.UploadMissions: self._upload, act.StartMissions: self._start,
@@ -120,54 +123,6 @@ class FlightExecutive:
 
     def team_time(self) -> float:
         return self.core.team_time(self.snapshot())
-
-    # ------------------------------------------------------------------ controls (from the loop's thread)
-
-    async def set_speedup(self, speedup: float) -> None:
-        """A speed-up the user asked for (0 pauses). Speed-up is the simulator's business: with a
-        ``speedup_control`` (the simulator the run owns) it goes there; otherwise SIM_SPEEDUP is
-        set on every live vehicle, as ArduPilot SITL and the project's simulator document it.
-        No other SIM_* parameter is ever written."""
-        self.speedup = float(speedup)
-        if self.speedup_control is not None:
-            self.speedup_control(self.speedup)
-            return
-        live = [m.sysid for m in self.core.members.values() if m.phase != Phase.LOST]
-        await asyncio.gather(*(self._param_set_quiet(s, "SIM_SPEEDUP", speedup) for s in live))
-
-    def pause(self) -> None:
-        if not self.paused:
-            self.paused, self._resume_speedup = True, self.speedup
-            self.spawn(self.set_speedup(0.0), "pause")
-
-    def resume(self) -> None:
-        if self.paused:
-            self.paused = False
-            self.spawn(self.set_speedup(self._resume_speedup or 1.0), "resume")
-
-    def inject_fault(self, vehicle_id: int, k: float) -> None:
-        """Ask a simulated vehicle for a loss of effectiveness k (SIM_ENGINE_MUL)."""
-        self._set_sim(vehicle_id, "fault", ("SIM_ENGINE_MUL", float(k)))
-
-    def inject_sensor_fault(self, vehicle_id: int, m: float) -> None:
-        """Ask a simulated vehicle for a sensor range multiplier m (SIM_SENSOR_MUL)."""
-        self._set_sim(vehicle_id, "sensor fault", ("SIM_SENSOR_MUL", float(m)))
-
-    def repair(self, vehicle_id: int) -> None:
-        """Ask a simulated vehicle to be healthy again: SIM_ENGINE_MUL and SIM_SENSOR_MUL back to 1."""
-        self._set_sim(vehicle_id, "repair", ("SIM_ENGINE_MUL", 1.0), ("SIM_SENSOR_MUL", 1.0))
-
-    def _set_sim(self, vehicle_id: int, what: str, *params: tuple[str, float]) -> None:
-        m = self.core.members.get(int(vehicle_id))
-        if m is not None:
-            for name, value in params:
-                self.spawn(self._param_set_quiet(m.sysid, name, value), f"{what} UAV{m.id}")
-
-    async def _param_set_quiet(self, sysid: int, name: str, value: float) -> None:
-        try:
-            await self.client.param_set(sysid, name, value)
-        except Exception as exc:
-            log.info("param %s on %d not set: %s", name, sysid, exc)
 
     # ------------------------------------------------------------------ run
 
@@ -207,7 +162,7 @@ class FlightExecutive:
                 raise MissionFailed(self.core.finished.why, self.record)
             return self.record
         finally:
-            await self._stop_tasks()
+            await self._tasks.stop()
             events.close()
             remove()
 
@@ -310,22 +265,7 @@ class FlightExecutive:
 
     def spawn(self, coro, name: str) -> None:
         """Run ``coro`` as a task the driver keeps, reports if it fails and cancels at the end."""
-        task = asyncio.get_running_loop().create_task(coro, name=name)
-        self._tasks.add(task)
-        task.add_done_callback(self._task_done)
-
-    def _task_done(self, task: asyncio.Task) -> None:
-        self._tasks.discard(task)
-        if not task.cancelled() and task.exception() is not None:
-            exc = task.exception()
-            log.error("%s failed", task.get_name(), exc_info=exc)
-            self._perform(self.core.log(f"{task.get_name()} failed: {exc}"))
-
-    async def _stop_tasks(self) -> None:
-        for t in list(self._tasks):
-            t.cancel()
-        if self._tasks:
-            await asyncio.gather(*self._tasks, return_exceptions=True)
+        self._tasks.spawn(coro, name)
 
     # ------------------------------------------------------------------ actions
 
@@ -369,37 +309,12 @@ class FlightExecutive:
             await self.set_speedup(self.config.start_speedup)
 
     async def _start_one(self, sysid: int, by: act.StartBy, mission_zero: bool, seq: int = 0) -> float:
-        """The mission begun at its item ``seq`` (plan seq; ``by``). For the mission clock's zero, the
-        vehicle's SYSTEM_TIME is asked for (MAV_CMD_REQUEST_MESSAGE) right behind the command that
-        begins it, once that command has left, so the vehicle stamps it at the instant it began;
-        one that does not answer gets the clock estimate between the command's sending and its
-        ACK. Returns that estimate's uncertainty (vehicle s)."""
+        """:func:`gcs.mission_start.start_mission`, a re-send joining where the vehicle is then."""
         def seq_now() -> int | None:  # a re-send joins where the vehicle is then
             return None if mission_zero else self.core.join_seq_now(sysid, self.snapshot())
 
-        if by is act.StartBy.SET_CURRENT_AND_START:
-            await self.client.set_current(sysid, seq, seq_now=seq_now)  # the item, then the start begins it
-        begin = self.client.set_current(sysid, seq, seq_now=seq_now) if by is act.StartBy.SET_CURRENT else \
-            self.client.start_mission(sysid)
-        if not mission_zero:
-            await begin
-            return 0.0
-        sent, out = self.clock(), self.client.link.stats.messages_out
-        start = asyncio.ensure_future(begin)
-        for _ in range(START_SEND_YIELDS):  # until the command is on the wire
-            await asyncio.sleep(0)
-            if self.client.link.stats.messages_out > out:
-                break
-        self.clocks.expect_start(sysid)
-        self.client.send(mavlink.MAVLink_command_long_message(
-            sysid, 1, mavlink.MAV_CMD_REQUEST_MESSAGE, 0, mavlink.MAVLINK_MSG_ID_SYSTEM_TIME, 0, 0, 0, 0, 0, 0), sysid)
-        await start
-        acked = self.clock()
-        while self.clocks.waiting_for_start(sysid) and self.clock() < acked + START_ANSWER_WAIT_S:
-            await asyncio.sleep(0.005)
-        if self.clocks.waiting_for_start(sysid):
-            return self.clocks.estimate_start(sysid, sent, acked)
-        return 0.0
+        return await start_mission(self.client, self.clocks, sysid, by, mission_zero=mission_zero, seq=seq,
+                                   seq_now=seq_now, clock=self.clock)
 
     async def _change_speed(self, a: act.ChangeSpeed) -> None:
         """DO_CHANGE_SPEED; a newer speed for the vehicle supersedes one still waiting for its ACK
