@@ -7,7 +7,7 @@ events are those of :mod:`gcs.telemetry_events` and ``state(sysid)`` is a
 It keeps, per system id: autopilot and link health (discovered by HEARTBEAT; *lost* after
 ``link_lost_s`` = 3.5 s, QGroundControl's figure, without any message from it: on a lossy link
 the heartbeats, one a second, are lost long before the 10 Hz telemetry is; *regained* on the next), position
-(GLOBAL_POSITION_INT, plus local east-north km when an origin is given: :func:`plane_km`, the
+(GLOBAL_POSITION_INT, plus local east-north km when an origin is given: :func:`gcs.local_plane.plane_km`, the
 inverse of :func:`planner.geodesy.enu_km_to_geodetic` as mission items use it), heading,
 air/ground speed (VFR_HUD), the vehicle's simulated time (``time_boot_ms`` of SYSTEM_TIME and
 the stamped messages), mission progress (MISSION_CURRENT, MISSION_ITEM_REACHED), parameters
@@ -18,22 +18,13 @@ speed-limit parameters its autopilot's profile names (:mod:`gcs.autopilot`:
 AIRSPEED_MIN / AIRSPEED_MAX on ArduPilot, FW_AIRSPD_MIN / FW_AIRSPD_MAX on PX4; m/s) and the
 sensor-range parameter (:data:`SENSOR_RANGE_PARAMS`).
 
-MISSION_ITEM_REACHED is one event per item reached: where the profile says the autopilot repeats
-it (PX4), a report of the item last reported is dropped until the vehicle goes back before it
-(MISSION_CURRENT) or gets a new mission (:meth:`TelemetryStore.mission_replaced`). A
-MISSION_STATE_UNKNOWN (PX4 v1.15 sends 0) is ``mission_state`` None: not reported.
-An autopilot sends MISSION_ITEM_REACHED once (ArduPilot): a lossy link may lose it. When
-MISSION_CURRENT shows the item passed (the current item moved on by one within the same
-mission, or the mission became complete at it) and no report of it came, the item is told
-reached then (stamped as the next stamped message says); its own report, should it come late,
-is dropped.
+MISSION_ITEM_REACHED is one event per item reached, a repeated report dropped and one lost on
+the link told from MISSION_CURRENT (:mod:`gcs.item_progress`; stamped as the next stamped message
+says). A MISSION_STATE_UNKNOWN (PX4 v1.15 sends 0) is ``mission_state`` None: not reported.
 
-Event time stamps (SPEC 6.2): a vehicle sends each MISSION_ITEM_REACHED, fault PARAM_VALUE and
-STATUSTEXT immediately followed by a SYSTEM_TIME whose ``time_boot_ms`` is the event's simulated
-instant and a GLOBAL_POSITION_INT stamped at that instant.  Such events are held until that
-pair arrives and carry its time and position.  If another message comes first (a vehicle that
-does not follow the convention), or ``event_hold_s`` passes, they are released with the latest
-known time and position.
+Event time stamps (SPEC 6.2): a MISSION_ITEM_REACHED, fault PARAM_VALUE or STATUSTEXT is held
+until the SYSTEM_TIME and GLOBAL_POSITION_INT that stamp it arrive, at most ``event_hold_s``
+(:mod:`gcs.held_events`), and carries their time and position.
 
 ArduPilot keeps home at mission item 0: every mission seq this module reports
 (``mission_seq``, ``MissionItemReached.seq``) is a *plan* seq (:mod:`gcs.plan_seq`; ``raw_seq``
@@ -45,10 +36,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import pymap3d
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.autopilot import AutopilotProfile, profile_for
+from gcs.held_events import HeldEvents
+from gcs.item_progress import ItemProgress
+from gcs.local_plane import plane_km
 from gcs.params import decode_param_id, param_value_of
 from gcs.plan_seq import home_offset, plan_seq, plan_total
 from gcs.telemetry_events import (
@@ -85,11 +78,6 @@ SPEED_MAX_PARAM = "AIRSPEED_MAX"
 SENSOR_RANGE_PARAMS = ("SENSOR_RANGE", "SENSOR_RANGE_M")  # mavlink_sim: SENSOR_RANGE
 
 
-#: messages a vehicle may send inside one event group, before the SYSTEM_TIME that stamps it
-#: (mavlink_sim reports a fault as PARAM_VALUEs, STATUSTEXT and the SYS_STATUS with its health bits)
-_EVENT_GROUP = ("MISSION_ITEM_REACHED", "PARAM_VALUE", "STATUSTEXT", "SYS_STATUS")
-
-
 @dataclass
 class _Record:
     sysid: int
@@ -106,13 +94,7 @@ class _Record:
     heading_deg: float | None = None
     airspeed: float | None = None
     groundspeed: float | None = None
-    mission_seq_raw: int | None = None
-    mission_total_raw: int | None = None
-    mission_state: int | None = None
-    reached_raw: int | None = None
-    repeat_of: int | None = None  # wire seq whose repeated MISSION_ITEM_REACHED are dropped
-    inferred_raw: int | None = None  # wire seq told reached from MISSION_CURRENT, its own report not seen
-    jumps: set = field(default_factory=set)  # wire seqs the GCS set current: MISSION_CURRENT there is no progress
+    progress: ItemProgress = field(default_factory=ItemProgress)  # MISSION_CURRENT, items reached (wire seqs)
     reached_time_s: float | None = None
     params: dict = field(default_factory=dict)
     home: tuple | None = None  # (lat_e7, lon_e7, alt_mm)
@@ -122,9 +104,7 @@ class _Record:
     custom_mode: int | None = None
     roll_rad: float | None = None
     yawspeed_rps: float | None = None
-    pending: list = field(default_factory=list)  # [(cls, kwargs)]
-    pending_time: float | None = None
-    pending_since: float = 0.0
+    held: HeldEvents = field(default_factory=HeldEvents)  # events waiting for their stamp (gcs.held_events)
 
     @property
     def seq_offset(self) -> int:
@@ -133,21 +113,6 @@ class _Record:
     @property
     def profile(self) -> AutopilotProfile:
         return profile_for(self.autopilot, self.vehicle_type)
-
-
-def plane_km(origin: Origin, lat_deg: float, lon_deg: float) -> tuple[float, float]:
-    """Local east/north km of the point of the origin's tangent plane (up = 0) seen at lat/lon.
-
-    The exact inverse of how plans become mission items (``enu_km_to_geodetic(origin, xy, up=0)``,
-    altitude dropped): the plane rises d^2/2R above the ellipsoid (~160 m at 45 km), so a plain
-    ``geodetic_to_enu_km`` at the origin's altitude would be off by ~1 m there.  Two fixed-point
-    steps on the height reach well under a millimetre.
-    """
-    h = origin.alt_m
-    for _ in range(3):
-        e, n, u = pymap3d.geodetic2enu(lat_deg, lon_deg, h, origin.lat_deg, origin.lon_deg, origin.alt_m)
-        h -= u
-    return float(e) / 1000.0, float(n) / 1000.0
 
 
 class TelemetryStore:
@@ -216,15 +181,14 @@ class TelemetryStore:
         any item is news, even of the item last reported."""
         r = self._rec.get(sysid)
         if r is not None:
-            r.repeat_of = r.inferred_raw = None
-            r.jumps.clear()  # a set-current of the old mission is not one of this
+            r.progress.replaced()
 
     def expect_jump(self, sysid: int, raw_seq: int) -> None:
         """The GCS sets item ``raw_seq`` (wire seq) current: the current item moving there is that
         command, not items flown past."""
         r = self._rec.get(sysid)
         if r is not None:
-            r.jumps.add(int(raw_seq))
+            r.progress.expect_jump(raw_seq)
 
     def _position(self, gpi: tuple | None) -> Position | None:
         if gpi is None:
@@ -239,7 +203,7 @@ class TelemetryStore:
         r = self._rec.get(sysid)
         if r is None:
             raise KeyError(f"no telemetry from system {sysid}")
-        off = r.seq_offset
+        off, p = r.seq_offset, r.progress
         home = None
         if r.home is not None:
             home = self._position((r.home[0], r.home[1], r.home[2], 0))
@@ -250,10 +214,10 @@ class TelemetryStore:
             silent_s=None if (r.last_rx is None or now is None) else max(0.0, now - r.last_rx),
             time_boot_s=r.time_boot_s, position=self._position(r.gpi), heading_deg=r.heading_deg,
             airspeed_mps=r.airspeed, groundspeed_mps=r.groundspeed,
-            mission_seq=None if r.mission_seq_raw is None else plan_seq(r.mission_seq_raw, off),
-            mission_total=None if r.mission_total_raw is None else plan_total(r.mission_total_raw, off),
-            mission_state=None if r.mission_state == mavlink.MISSION_STATE_UNKNOWN else r.mission_state,
-            last_reached_seq=None if r.reached_raw is None else plan_seq(r.reached_raw, off),
+            mission_seq=None if p.mission_seq_raw is None else plan_seq(p.mission_seq_raw, off),
+            mission_total=None if p.mission_total_raw is None else plan_total(p.mission_total_raw, off),
+            mission_state=None if p.mission_state == mavlink.MISSION_STATE_UNKNOWN else p.mission_state,
+            last_reached_seq=None if p.reached_raw is None else plan_seq(p.reached_raw, off),
             last_reached_time_boot_s=r.reached_time_s, limits=self._limits(r), home=home,
             system_status=r.system_status, sensors_health=r.sensors_health, base_mode=r.base_mode,
             custom_mode=r.custom_mode, position_time_boot_s=r.gpi_time_s,
@@ -282,8 +246,7 @@ class TelemetryStore:
                 events.append(LinkRegained(r.sysid, now - r.lost_at, now))
                 r.link_ok, r.lost_at = True, None
         handler = self._handlers.get(kind)
-        if r.pending and kind not in ("SYSTEM_TIME", "GLOBAL_POSITION_INT") and not (
-                kind in _EVENT_GROUP and r.pending_time is None):
+        if r.held.released_by(kind):
             events += self._flush(r)
         if handler is not None:
             events += handler(r, msg, now) or []
@@ -293,7 +256,7 @@ class TelemetryStore:
         """Link-loss detection and release of held events; call a few times per second."""
         events: list = []
         for r in self._rec.values():
-            if r.pending and now - r.pending_since >= self.event_hold_s:
+            if r.held.overdue(now, self.event_hold_s):
                 events += self._flush(r)
             if r.link_ok and r.last_rx is not None and now - r.last_rx > self.link_lost_s:
                 r.link_ok = False
@@ -303,22 +266,11 @@ class TelemetryStore:
 
     # ------------------------------------------------------------------ stamped events
 
-    def _hold(self, r: _Record, cls, now: float, **kw) -> None:
-        if not r.pending:
-            r.pending_since = now
-            r.pending_time = None
-        r.pending.append((cls, dict(kw, at_s=now)))
-
     def _flush(self, r: _Record, position: Position | None = None) -> list:
-        t = r.pending_time if r.pending_time is not None else r.time_boot_s
-        pos = position if position is not None else self._position(r.gpi)
-        out = []
-        for cls, kw in r.pending:
-            if cls is MissionItemReached:
-                r.reached_time_s = t
-            out.append(cls(**kw, time_boot_s=t, position=pos))
-        r.pending = []
-        r.pending_time = None
+        out = r.held.release(r.time_boot_s, position if position is not None else self._position(r.gpi))
+        for ev in out:
+            if isinstance(ev, MissionItemReached):
+                r.reached_time_s = ev.time_boot_s
         return out
 
     # ------------------------------------------------------------------ message handlers
@@ -349,16 +301,14 @@ class TelemetryStore:
         if m.hdg != 65535:
             r.heading_deg = m.hdg / 100.0
         self._stamp(r, m.time_boot_ms)
-        if r.pending:
-            if r.pending_time is None:
-                r.pending_time = m.time_boot_ms / 1000.0
+        if r.held:
+            r.held.stamp(m.time_boot_ms / 1000.0)
             return self._flush(r, self._position(r.gpi))
         return None
 
     def _system_time(self, r: _Record, m, now: float):
         self._stamp(r, m.time_boot_ms)
-        if r.pending and r.pending_time is None:
-            r.pending_time = m.time_boot_ms / 1000.0
+        r.held.stamp(m.time_boot_ms / 1000.0)
         return None
 
     def _vfr_hud(self, r: _Record, m, now: float):
@@ -376,58 +326,18 @@ class TelemetryStore:
         return None
 
     def _mission_current(self, r: _Record, m, now: float):
-        state = getattr(m, "mission_state", 0)
-        total = getattr(m, "total", 0)
-        changed = (m.seq, total, state) != (r.mission_seq_raw, r.mission_total_raw, r.mission_state)
-        if r.repeat_of is not None and (m.seq < r.repeat_of or total != r.mission_total_raw):
-            r.repeat_of = None  # it went back before the item, or flies another mission
-        for item in self._passed(r, m.seq, total, state):
-            if item == r.reached_raw:
-                continue
-            # its MISSION_ITEM_REACHED was lost on the link: the item is reached all the same
-            r.reached_raw = r.inferred_raw = item
-            r.repeat_of = item if r.profile.repeats_reached else None  # its own reports, if they come, are repeats
-            self._hold(r, MissionItemReached, now, sysid=r.sysid, seq=plan_seq(item, r.seq_offset), raw_seq=item,
-                       inferred=True)
-        r.mission_seq_raw, r.mission_total_raw, r.mission_state = m.seq, total, state
+        total, state = getattr(m, "total", 0), getattr(m, "mission_state", 0)
+        reached, changed = r.progress.current(m.seq, total, state, repeats_reached=r.profile.repeats_reached)
+        off = r.seq_offset
+        for item in reached:  # its MISSION_ITEM_REACHED lost on the link (gcs.item_progress)
+            r.held.hold(MissionItemReached, now, sysid=r.sysid, seq=plan_seq(item, off), raw_seq=item, inferred=True)
         if changed:
-            off = r.seq_offset
             return [MissionProgress(r.sysid, plan_seq(m.seq, off), plan_total(total, off), state, now)]
         return None
 
-    @staticmethod
-    def _passed(r: _Record, seq: int, total: int, state: int) -> range:
-        """The raw seqs of the items MISSION_CURRENT shows just reached: those the current item
-        moved on past in the same mission (several between two reports of a vehicle flying fast
-        against its telemetry rate), unless it moved to an item the GCS set current; or the item
-        at which the mission became complete."""
-        prev = r.mission_seq_raw
-        if prev is None or total != r.mission_total_raw or seq == prev and state == r.mission_state:
-            return range(0)
-        if seq in r.jumps:
-            r.jumps.clear()  # the set-current took effect
-            return range(0)
-        active = r.mission_state in (None, mavlink.MISSION_STATE_UNKNOWN, mavlink.MISSION_STATE_ACTIVE)
-        # by one: the item reached; by more, only from an autopilot that says its mission is active
-        # (one that does not, PX4, may have jumped on its own)
-        if seq > prev and active and state != mavlink.MISSION_STATE_NOT_STARTED and (
-                seq == prev + 1 or r.mission_state == mavlink.MISSION_STATE_ACTIVE):
-            return range(prev, seq)
-        if (seq == prev and r.mission_state == mavlink.MISSION_STATE_ACTIVE
-                and state == mavlink.MISSION_STATE_COMPLETE):
-            return range(seq, seq + 1)
-        return range(0)
-
     def _reached(self, r: _Record, m, now: float):
-        if m.seq == r.repeat_of:
-            return None  # the autopilot repeating its report (gcs.autopilot.PX4_PLANE)
-        if m.seq == r.inferred_raw:
-            r.inferred_raw = None  # already told, from MISSION_CURRENT (this report came late)
-            return None
-        r.reached_raw = m.seq
-        r.repeat_of = m.seq if r.profile.repeats_reached else None
-        self._hold(r, MissionItemReached, now, sysid=r.sysid, seq=plan_seq(m.seq, r.seq_offset),
-                   raw_seq=m.seq)
+        if r.progress.reached(m.seq, repeats_reached=r.profile.repeats_reached):
+            r.held.hold(MissionItemReached, now, sysid=r.sysid, seq=plan_seq(m.seq, r.seq_offset), raw_seq=m.seq)
         return None
 
     def _param_value(self, r: _Record, m, now: float):
@@ -438,20 +348,20 @@ class TelemetryStore:
             return None
         before = self._limits(r)
         r.params[name] = value
-        self._hold(r, ParamChanged, now, sysid=r.sysid, name=name, value=value, previous=prev)
+        r.held.hold(ParamChanged, now, sysid=r.sysid, name=name, value=value, previous=prev)
         after = self._limits(r)
         if after != before:
-            self._hold(r, LimitsChanged, now, sysid=r.sysid, limits=after, previous=before)
+            r.held.hold(LimitsChanged, now, sysid=r.sysid, limits=after, previous=before)
         return None
 
     def _statustext(self, r: _Record, m, now: float):
         text = m.text.decode("utf-8", "replace") if isinstance(m.text, bytes) else str(m.text)
         text = text.rstrip("\x00")
-        self._hold(r, StatusText, now, sysid=r.sysid, severity=m.severity, text=text)
+        r.held.hold(StatusText, now, sysid=r.sysid, severity=m.severity, text=text)
         threat = parse_threat_report(text)
         if threat is not None:  # a pop-up threat (mavwire.threat_report)
             xy = None if self.origin is None else plane_km(self.origin, threat.lat_deg, threat.lon_deg)
-            self._hold(r, ThreatReported, now, sysid=r.sysid, lat_deg=threat.lat_deg, lon_deg=threat.lon_deg,
+            r.held.hold(ThreatReported, now, sysid=r.sysid, lat_deg=threat.lat_deg, lon_deg=threat.lon_deg,
                        range_m=threat.range_m, xy_km=xy)
         return None
 
