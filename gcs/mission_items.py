@@ -1,4 +1,4 @@
-"""Plans as MAVLink mission items, and mission files (SPEC 7 "Mission upload", SPEC 9 `export`).
+"""Plans as MAVLink mission items (SPEC 7 "Mission upload").
 
 A strike plan (SPEC 4.4: path waypoints and speed v_i) becomes a DO_CHANGE_SPEED item (speed
 type 0 = airspeed, v_i in m/s) followed by NAV_WAYPOINT items along the path in
@@ -11,26 +11,20 @@ after it.  Local east-north km are turned into WGS-84 through :func:`planner.geo
 :func:`missions_equal` compares missions read back from a vehicle (NaN params equal, ``current``
 ignored).
 
-Files: QGroundControl ``.plan`` (JSON, ``"fileType": "Plan"``, ``mission.items`` of
-``SimpleItem``, home in ``mission.plannedHomePosition``) and ``QGC WPL 110`` text (line 0 is
-home, as QGroundControl, Mission Planner and MAVProxy write it).  Both store degrees, so the
-writers use the non-INT twin of a global frame (GLOBAL_RELATIVE_ALT_INT 6 -> GLOBAL_RELATIVE_ALT
-3, as QGroundControl does) and the readers map it back; coordinates round-trip exactly
-(7 decimals = degE7).  NaN params are written as ``null`` in .plan, as QGroundControl does.
+Files (QGroundControl ``.plan``, ``QGC WPL 110``) are :mod:`gcs.mission_files`; its names
+are re-exported here.
 """
 
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from mavwire import FRAME_FLOAT_TO_INT, FRAME_INT_TO_FLOAT, MissionItem
+from gcs.mission_files import MissionFile, check_mission, read_plan, read_wpl, typed_speed_mps, write_plan, write_wpl
+from mavwire import FRAME_INT_TO_FLOAT, MissionItem
 from planner.geodesy import enu_km_to_geodetic, geodetic_to_enu_km
 from planner.scenario import Origin
 
@@ -110,11 +104,6 @@ def speed_item(seq: int, airspeed_mps: float) -> MissionItem:
 def return_to_launch_item(seq: int) -> MissionItem:
     """MAV_CMD_NAV_RETURN_TO_LAUNCH: the end of a mission that says what the vehicle does after it."""
     return MissionItem(seq=seq, frame=mavlink.MAV_FRAME_MISSION, command=mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
-
-
-def typed_speed_mps(v_mps: float) -> float:
-    """A speed as a person would type it into a GCS: whole m/s (tenths below 10 m/s)."""
-    return float(round(v_mps)) if v_mps >= 10.0 else round(v_mps, 1)
 
 
 def _points_degE7(origin: Origin, points_km) -> tuple[np.ndarray, np.ndarray]:
@@ -206,7 +195,7 @@ def landing_items(items: Sequence[MissionItem], home_lat_deg: float, home_lon_de
     The approach waypoint is at the altitude of the last item with a position, on the line from
     home towards that item, ``altitude / tan(glide_deg)`` from home: the vehicle comes straight
     in from where its mission ended. A mission ending with NAV_LOITER_UNLIM never gets there."""
-    items = _check_items(items)
+    items = check_mission(items)
     last = _last_position(items)
     if last is None:
         raise ValueError("a landing needs a mission item with a position before it (for its altitude)")
@@ -227,179 +216,4 @@ def landing_items(items: Sequence[MissionItem], home_lat_deg: float, home_lon_de
     )
 
 
-# --------------------------------------------------------------------------- files
-
-
-@dataclass(frozen=True)
-class MissionFile:
-    """A mission read from a file: items (seq 0..N-1, home excluded) and the planned home."""
-
-    items: tuple[MissionItem, ...]
-    home_lat_deg: float
-    home_lon_deg: float
-    home_alt_m: float
-
-
-def _check_items(items: Sequence[MissionItem]) -> tuple[MissionItem, ...]:
-    items = tuple(items)
-    for i, it in enumerate(items):
-        if not isinstance(it, MissionItem):
-            raise ValueError(f"item {i}: expected a MissionItem, got {type(it).__name__}")
-        if it.seq != i:
-            raise ValueError(f"item {i}: expected seq {i}, got {it.seq} (use renumber())")
-    return items
-
-
-def _file_coords(it: MissionItem) -> tuple[int, float, float]:
-    if it.frame in FRAME_INT_TO_FLOAT:
-        return FRAME_INT_TO_FLOAT[it.frame], it.x_degE7 / 1e7, it.y_degE7 / 1e7
-    if it.frame in FRAME_FLOAT_TO_INT:
-        return it.frame, it.x_degE7 / 1e7, it.y_degE7 / 1e7
-    return it.frame, float(it.x_degE7), float(it.y_degE7)
-
-
-def _item_from_file(seq, frame, command, params4, x, y, z, autocontinue, current=0) -> MissionItem:
-    if frame in FRAME_FLOAT_TO_INT:
-        frame = FRAME_FLOAT_TO_INT[frame]
-    if frame in FRAME_INT_TO_FLOAT:
-        xi, yi = int(round(x * 1e7)), int(round(y * 1e7))
-    else:
-        xi, yi = int(round(x)), int(round(y))
-    return MissionItem(seq=seq, frame=frame, command=command, param1=params4[0], param2=params4[1],
-                       param3=params4[2], param4=params4[3], x_degE7=xi, y_degE7=yi, z_m=z,
-                       autocontinue=autocontinue, current=current)
-
-
-def _json_num(v: float):
-    return None if math.isnan(v) else v
-
-
-def write_plan(path: str | Path, items: Sequence[MissionItem], *, home: tuple[float, float, float],
-               cruise_speed_mps: float | None = None, firmware_type: int = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-               vehicle_type: int = mavlink.MAV_TYPE_FIXED_WING) -> Path:
-    """Write a QGroundControl .plan (JSON) file; ``home`` = (lat_deg, lon_deg, alt_m).
-
-    ``firmware_type`` / ``vehicle_type`` (MAV_AUTOPILOT / MAV_TYPE) are those of the vehicles the
-    plan is for -- ArduPilot fixed wings, the simulated ones included -- so QGroundControl opens it
-    with their commands and modes; the cruise speed is the first DO_CHANGE_SPEED's unless given,
-    rounded as a person would type it (:func:`typed_speed_mps`)."""
-    items = _check_items(items)
-    out = []
-    for it in items:
-        frame, x, y = _file_coords(it)
-        d = {
-            "autoContinue": bool(it.autocontinue),
-            "command": it.command,
-            "doJumpId": it.seq + 1,
-            "frame": frame,
-            "params": [_json_num(p) for p in (*it.params, x, y, it.z_m)],
-            "type": "SimpleItem",
-        }
-        if frame in FRAME_FLOAT_TO_INT:
-            d.update({"AMSLAltAboveTerrain": None, "Altitude": it.z_m,
-                      "AltitudeMode": 1 if frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT else 2})
-        out.append(d)
-    if cruise_speed_mps is None:
-        speeds = [it.param2 for it in items if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED]
-        cruise_speed_mps = speeds[0] if speeds else 15.0
-    cruise_speed_mps = typed_speed_mps(cruise_speed_mps)
-    doc = {
-        "fileType": "Plan",
-        "version": 1,
-        "groundStation": "uavcoord",
-        "geoFence": {"circles": [], "polygons": [], "version": 2},
-        "rallyPoints": {"points": [], "version": 2},
-        "mission": {
-            "version": 2,
-            "firmwareType": int(firmware_type),
-            "vehicleType": int(vehicle_type),
-            "cruiseSpeed": cruise_speed_mps,
-            "hoverSpeed": 5,
-            "globalPlanAltitudeMode": 1,
-            "plannedHomePosition": [float(home[0]), float(home[1]), float(home[2])],
-            "items": out,
-        },
-    }
-    path = Path(path)
-    path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    return path
-
-
-def read_plan(path: str | Path) -> MissionFile:
-    """Read a QGroundControl .plan file (SimpleItem items only). ValueError names what is wrong."""
-    path = Path(path)
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not JSON ({exc})") from None
-    if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
-        raise ValueError(f"{path}: expected a QGroundControl plan (\"fileType\": \"Plan\")")
-    mission = doc.get("mission")
-    if not isinstance(mission, dict) or not isinstance(mission.get("items"), list):
-        raise ValueError(f"{path}: mission.items: expected a list")
-    home = mission.get("plannedHomePosition") or [0.0, 0.0, 0.0]
-    if len(home) != 3:
-        raise ValueError(f"{path}: mission.plannedHomePosition: expected [lat, lon, alt]")
-    items = []
-    for i, d in enumerate(mission["items"]):
-        if not isinstance(d, dict) or d.get("type") != "SimpleItem":
-            raise ValueError(f"{path}: mission.items[{i}]: expected a SimpleItem (complex items are not supported)")
-        params = d.get("params")
-        if not isinstance(params, list) or len(params) != 7:
-            raise ValueError(f"{path}: mission.items[{i}].params: expected 7 numbers")
-        p = [math.nan if v is None else float(v) for v in params]
-        try:
-            items.append(_item_from_file(i, int(d["frame"]), int(d["command"]), p[:4], p[4], p[5], p[6],
-                                         int(bool(d.get("autoContinue", True)))))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"{path}: mission.items[{i}]: {exc}") from None
-    return MissionFile(tuple(items), float(home[0]), float(home[1]), float(home[2]))
-
-
-def _num(v: float) -> str:
-    return repr(float(v))
-
-
-def write_wpl(path: str | Path, items: Sequence[MissionItem], *, home: tuple[float, float, float]) -> Path:
-    """Write 'QGC WPL 110' text: line seq 0 is home (frame GLOBAL, absolute alt), items follow at seq 1.."""
-    items = _check_items(items)
-    lines = ["QGC WPL 110",
-             "\t".join(["0", "1", str(mavlink.MAV_FRAME_GLOBAL), str(mavlink.MAV_CMD_NAV_WAYPOINT),
-                        "0", "0", "0", "0", f"{home[0]:.7f}", f"{home[1]:.7f}", _num(home[2]), "1"])]
-    for it in items:
-        frame, x, y = _file_coords(it)
-        xs = f"{x:.7f}" if frame in FRAME_FLOAT_TO_INT else _num(x)
-        ys = f"{y:.7f}" if frame in FRAME_FLOAT_TO_INT else _num(y)
-        lines.append("\t".join([str(it.seq + 1), "0", str(frame), str(it.command),
-                                *(_num(p) for p in it.params), xs, ys, _num(it.z_m), str(it.autocontinue)]))
-    path = Path(path)
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return path
-
-
-def read_wpl(path: str | Path) -> MissionFile:
-    """Read 'QGC WPL 110' text; line 0 is home, the rest become items seq 0..N-1."""
-    path = Path(path)
-    lines = [ln.strip() for ln in path.read_text(encoding="utf-8").splitlines()]
-    if not lines or lines[0] != "QGC WPL 110":
-        raise ValueError(f"{path}: expected first line 'QGC WPL 110'")
-    rows = [ln for ln in lines[1:] if ln and not ln.startswith("#")]
-    if not rows:
-        raise ValueError(f"{path}: no home line")
-    parsed = []
-    for n, ln in enumerate(rows):
-        a = ln.split()
-        if len(a) != 12:
-            raise ValueError(f"{path}: waypoint line {n}: expected 12 values, got {len(a)}")
-        try:
-            parsed.append((int(a[0]), int(a[1]), int(a[2]), int(a[3]), [float(v) for v in a[4:8]],
-                           float(a[8]), float(a[9]), float(a[10]), int(a[11])))
-        except ValueError as exc:
-            raise ValueError(f"{path}: waypoint line {n}: {exc}") from None
-    home = parsed[0]
-    items = []
-    for i, (seq, cur, frame, cmd, p, x, y, z, ac) in enumerate(parsed[1:]):
-        if seq != i + 1:
-            raise ValueError(f"{path}: waypoint line {i + 1}: expected seq {i + 1}, got {seq}")
-        items.append(_item_from_file(i, frame, cmd, p, x, y, z, ac))
-    return MissionFile(tuple(items), home[5], home[6], home[7])
+_check_items = check_mission  # the old private name, which gcs.plan_seq imports
