@@ -19,6 +19,9 @@ mission the flight's vehicles accepted, item for item as uploaded (:mod:`gcs.fli
 both formats unless ``--format`` says one: ``DIR/<scenario>-uav<id>-<nn>-<kind>-t<s>s.plan``, in
 order per vehicle (initial, each re-plan, transit, surveillance lanes), named by vehicle and
 mission time; ``--report`` (the same run's) gives the exact mission clock and the scenario's name.
+``--from-report REPORT`` (the ``--report`` of any run: without ``--tlog``, or ``--lockstep``) writes
+the same files from the missions the report records (its ``uploads``: each vehicle's missions as
+the GCS sent them, with the mission time each was asked for).
 """
 
 from __future__ import annotations
@@ -35,12 +38,16 @@ FORMATS = {"plan": ".plan", "wpl": ".waypoints"}
 
 def add_arguments(parser) -> None:
     parser.add_argument("scenario", metavar="SCENARIO_OR_NAME", nargs="?",
-                        help="scenario TOML file or built-in name (e.g. thesis); not needed with --from-tlog")
+                        help="scenario TOML file or built-in name (e.g. thesis); not needed with --from-tlog, "
+                             "not used with --from-report")
     parser.add_argument("--format", choices=tuple(FORMATS), default=None,
                         help="plan: QGroundControl .plan (JSON); wpl: 'QGC WPL 110' text (required for a planned "
-                             "export; with --from-tlog both unless given)")
+                             "export; with --from-tlog or --from-report both unless given)")
     parser.add_argument("--from-tlog", type=Path, default=None, metavar="TLOG",
                         help="write every mission a flight uploaded, from its telemetry log (demo/run --tlog)")
+    parser.add_argument("--from-report", type=Path, default=None, metavar="REPORT",
+                        help="write every mission a flight uploaded, from its report (demo/run --report; also a run "
+                             "without --tlog, or --lockstep)")
     parser.add_argument("--report", type=Path, default=None, metavar="REPORT",
                         help="with --from-tlog: the same run's --report, for its mission clock and scenario name")
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory (created if missing)")
@@ -103,6 +110,16 @@ def _out_dir(out: Path) -> Path:
 
 
 def run(args) -> int:
+    if args.from_report is not None:
+        if args.from_tlog is not None:
+            raise UsageError("--from-report and --from-tlog: give one of them")
+        if args.report is not None:
+            raise UsageError("--report: only with --from-tlog (with --from-report the report is the source)")
+        if args.scenario is not None:
+            raise UsageError(f"{args.scenario}: no scenario with --from-report (the report names its own)")
+        from gcs.cli_export_flight import run_report
+
+        return run_report(args, _out_dir(Path(args.out)))
     if args.from_tlog is not None:
         from gcs.cli_export_flight import run_flight
 
@@ -110,7 +127,8 @@ def run(args) -> int:
     if args.report is not None:
         raise UsageError("--report: only with --from-tlog")
     if args.scenario is None or args.format is None:
-        raise UsageError("export: give SCENARIO_OR_NAME and --format (or --from-tlog TLOG for a flight's missions)")
+        raise UsageError("export: give SCENARIO_OR_NAME and --format (or --from-tlog TLOG / --from-report REPORT "
+                         "for a flight's missions)")
     from planner.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)

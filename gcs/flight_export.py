@@ -1,5 +1,5 @@
-"""Every mission a flight uploaded, read back from its MAVLink telemetry log (.tlog): what
-``uavcoord export --from-tlog`` writes.
+"""Every mission a flight uploaded, read back from its MAVLink telemetry log (.tlog) or from its
+report: what ``uavcoord export --from-tlog`` and ``--from-report`` write.
 
 The log holds each datagram the GCS sent and received. An upload is a MISSION_COUNT from the
 GCS (system 255) to a vehicle, the MISSION_ITEM_INTs it sent for that count, and the vehicle's
@@ -14,21 +14,29 @@ is ``initial``, later ones ``replan``, a single waypoint and a loiter is ``trans
 border region, or holding there), lanes and a loiter are ``survey``, a take-off ``takeoff``;
 and by its mission time, on the vehicle's own clock, from the instant its first strike mission
 was accepted (or the report's exact mission zero, :attr:`gcs.report.MissionRecord.mission_zero_boot_s`).
+
+A report (:attr:`gcs.report.MissionRecord.uploads`, any run: live, lock-step, without a log) holds
+each mission a vehicle took as the GCS sent it, with the mission time it was asked for and the
+vehicle's home (:func:`reported_missions`); its missions are numbered, named and deduplicated as
+the log's are, so both give the same files from one flight (the times may differ by the upload's
+own duration: the log dates an upload by its first message).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
+from typing import Iterable, Iterator, Mapping, Sequence
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.links import GCS_SYSTEM_ID
 from gcs.plan_seq import home_offset, to_plan
+from gcs.report import item_of_upload_row
 from mavwire import MissionItem
 
-__all__ = ["Upload", "FlightLog", "FlownMission", "read_flight", "flown_missions", "mission_kind", "file_stem"]
+__all__ = ["Upload", "FlightLog", "FlownMission", "read_flight", "flown_missions", "reported_missions", "mission_kind",
+           "file_stem"]
 
 _CLOCK_MESSAGES = ("SYSTEM_TIME", "GLOBAL_POSITION_INT", "ATTITUDE")
 _START_COMMANDS = (mavlink.MAV_CMD_MISSION_START, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT)
@@ -37,9 +45,9 @@ RATE_WINDOW_S = 1.0  # log seconds over which a vehicle's clock rate is measured
 
 @dataclass(frozen=True, eq=False)
 class Upload:
-    """One mission a vehicle accepted, as the log shows it."""
+    """One mission a vehicle accepted, as the log (or a report) shows it."""
 
-    sysid: int
+    sysid: int  # the vehicle's system id (from a report: its vehicle id)
     items: tuple[MissionItem, ...]  # plan items, seq 0..N-1 (ArduPilot's home stripped)
     home: tuple[float, float, float] | None  # lat, lon (deg), alt (m): ArduPilot's item 0
     boot_s: float | None  # the vehicle's clock when the upload began (from its stamps around it)
@@ -169,6 +177,19 @@ def mission_kind(items, *, strike_before: bool) -> str:
     return "other"
 
 
+def _numbered(uploads: Iterable[Upload], vehicle_of) -> Iterator[tuple[Upload, int, int, str]]:
+    """(upload, vehicle id, its number 1, 2, ... per vehicle, its kind) in order."""
+    count: dict[int, int] = {}
+    struck: set[int] = set()
+    for u in uploads:
+        vid = vehicle_of(u)
+        kind = mission_kind(u.items, strike_before=vid in struck)
+        if kind == "initial":
+            struck.add(vid)
+        count[vid] = count.get(vid, 0) + 1
+        yield u, vid, count[vid], kind
+
+
 def flown_missions(log: FlightLog, *, vehicle_ids: Mapping[int, int] | None = None,
                    mission_zero_boot_s: Mapping[int, float] | None = None) -> list[FlownMission]:
     """Each upload with its vehicle id (``vehicle_ids``: system id -> id; default the system id),
@@ -177,22 +198,31 @@ def flown_missions(log: FlightLog, *, vehicle_ids: Mapping[int, int] | None = No
     strike mission, else that mission's upload)."""
     ids = dict(vehicle_ids or {})
     zero = dict(mission_zero_boot_s or {})
-    count: dict[int, int] = {}
-    struck: set[int] = set()
-    named = []
-    for u in log.uploads:
-        vid = ids.get(u.sysid, u.sysid)
-        kind = mission_kind(u.items, strike_before=vid in struck)
-        if kind == "initial":
-            struck.add(vid)
-            if vid not in zero and u.boot_s is not None:
-                later = [b for b in log.starts_boot_s.get(u.sysid, ()) if b >= u.boot_s]
-                zero[vid] = min(later, default=u.boot_s)
-        count[vid] = count.get(vid, 0) + 1
-        named.append((u, vid, count[vid], kind))
+    named = list(_numbered(log.uploads, lambda u: ids.get(u.sysid, u.sysid)))
+    for u, vid, _, kind in named:
+        if kind == "initial" and vid not in zero and u.boot_s is not None:
+            later = [b for b in log.starts_boot_s.get(u.sysid, ()) if b >= u.boot_s]
+            zero[vid] = min(later, default=u.boot_s)
     return [FlownMission(u, vid, n, kind, None if u.boot_s is None or vid not in zero else
                          max(0.0, u.boot_s - zero[vid]))  # before the start (take-off, holding): t = 0
             for u, vid, n, kind in named]
+
+
+def reported_missions(uploads: Sequence[Mapping]) -> list[FlownMission]:
+    """Each mission of a report's ``uploads`` (:meth:`gcs.report.MissionRecord.uploaded`), in
+    order, numbered and named as :func:`flown_missions` names a log's, at the mission time it was
+    asked for (before the start: 0); one taken again unchanged right after is one mission.
+    ValueError or KeyError for an entry that is not an upload record."""
+    ups, t_of = [], {}
+    for u in uploads:
+        items = tuple(item_of_upload_row(k, row) for k, row in enumerate(u["items"]))
+        h = u.get("home")
+        up = Upload(int(u["vehicle"]), items, None if h is None else (int(h[0]) / 1e7, int(h[1]) / 1e7, float(h[2])),
+                    None)
+        ups.append(up)
+        t_of[id(up)] = None if u.get("t_s") is None else max(0.0, float(u["t_s"]))
+    return [FlownMission(u, vid, n, kind, t_of[id(u)])
+            for u, vid, n, kind in _numbered(_without_repeats(ups), lambda u: u.sysid)]
 
 
 def file_stem(prefix: str, m: FlownMission) -> str:

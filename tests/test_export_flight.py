@@ -1,12 +1,14 @@
-"""`uavcoord export --from-tlog` (gcs.flight_export, gcs.cli_export_flight): every mission a flight
-uploaded, as .plan and WPL files, compared item for item with the .tlog of the same run.
+"""`uavcoord export --from-tlog` and `--from-report` (gcs.flight_export, gcs.cli_export_flight): every
+mission a flight uploaded, as .plan and WPL files, compared item for item with the .tlog of the same run.
 
 One real `uavcoord demo` of the thesis scenario (faults, a dropped vehicle, surveillance) writes a
 .tlog and a report. The log is read here independently (every MISSION_COUNT and MISSION_ITEM_INT
 the GCS sent, by pymavlink), and each vehicle's files, in their order, must hold exactly those
-missions (ArduPilot's home item becoming the file's home); their kinds and times must follow the
-report (initial, the re-plans at the faults, the dropped vehicle's transit, the lanes), and each
-vehicle's last file must be the mission the report says is in force."""
+missions (ArduPilot's home item becoming the file's home), whether written from the log or from the
+report's record of its uploads; their kinds and times must follow the report (initial, the
+re-plans at the faults, the dropped vehicle's transit, the lanes), and each vehicle's last file
+must be the mission the report says is in force. A lock-step run (no link, no log) is in
+tests/test_export_report.py."""
 
 from __future__ import annotations
 
@@ -79,14 +81,9 @@ def _files(out_dir):
     return got
 
 
-def test_every_uploaded_mission_is_exported_item_for_item(flight, capsys):
-    tlog, report, report_path, tmp = flight
-    out = tmp / "missions"
-    assert main(["export", "thesis", "--from-tlog", str(tlog), "--report", str(report_path), "--out", str(out)]) == 0
-    printed = capsys.readouterr().out.strip().splitlines()
-    sent = _uploads_in_tlog(tlog)
-    files = _files(out)
-    assert len(printed) == sum(len(v) for v in sent.values())
+def _same_as_sent(files, sent) -> None:
+    """Each vehicle's files, in their order and in both formats, are the missions ``sent``."""
+    assert {vid for vid, _ in files} == set(sent)
     for sysid, missions in sent.items():
         for fmt, reader in (("plan", read_plan), ("waypoints", read_wpl)):
             mine = sorted(files[(sysid, fmt)], key=lambda f: f[0])
@@ -98,11 +95,49 @@ def test_every_uploaded_mission_is_exported_item_for_item(flight, capsys):
                 assert _same_rows(_as_rows(mf.items, True), [tuple(r) for r in plan_rows]), (path, kind)
 
 
-def test_the_files_follow_the_reports_decisions(flight, tmp_path):
+def test_every_uploaded_mission_is_exported_item_for_item(flight, capsys):
+    tlog, report, report_path, tmp = flight
+    out = tmp / "missions"
+    assert main(["export", "thesis", "--from-tlog", str(tlog), "--report", str(report_path), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()
+    sent = _uploads_in_tlog(tlog)
+    assert len(printed) == sum(len(v) for v in sent.values())
+    _same_as_sent(_files(out), sent)
+
+
+def test_the_report_gives_every_uploaded_mission_item_for_item(flight, capsys):
+    """The report's record of the uploads gives the missions the log shows, item for item, under
+    the names the log gives them; the time in a name is the instant the GCS asked for the upload
+    (the log's: its first message), a few mission seconds at most apart."""
+    tlog, report, report_path, tmp = flight
+    out = tmp / "from-report"
+    assert main(["export", "--from-report", str(report_path), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()
+    sent = _uploads_in_tlog(tlog)
+    assert len(printed) == sum(len(v) for v in sent.values())
+    files = _files(out)
+    _same_as_sent(files, sent)
+    from_log = tmp / "from-log"
+    assert main(["export", "--from-tlog", str(tlog), "--report", str(report_path), "--out", str(from_log)]) == 0
+    logged = _files(from_log)
+    assert files.keys() == logged.keys()
+    for key, got in files.items():
+        mine, theirs = sorted(got), sorted(logged[key])
+        assert [(n, k) for n, k, _, _ in mine] == [(n, k) for n, k, _, _ in theirs]
+        assert all(abs(a[2] - b[2]) <= 5 for a, b in zip(mine, theirs)), (mine, theirs)
+
+
+@pytest.mark.parametrize("source", ["tlog", "report"])
+def test_the_files_follow_the_reports_decisions(flight, tmp_path, source):
     tlog, report, report_path, _ = flight
-    assert main(["export", "--from-tlog", str(tlog), "--report", str(report_path), "--format", "plan",
-                 "--out", str(tmp_path)]) == 0
-    files = _files(tmp_path)
+    given = ["--from-tlog", str(tlog), "--report", str(report_path)] if source == "tlog" else \
+        ["--from-report", str(report_path)]
+    assert main(["export", *given, "--format", "plan", "--out", str(tmp_path)]) == 0
+    follows_the_report(_files(tmp_path), report)
+
+
+def follows_the_report(files, report) -> None:
+    """Kinds and times of each vehicle's .plan files as the report's decisions say."""
     assert {fmt for _, fmt in files} == {"plan"}
     plans = [p for p in report["plans"] if p["reason"] != "initial"]
     dropped = set(report["dropped"])
