@@ -273,6 +273,7 @@ class MissionCore:
             if not arrivals and self._waiting_for_the_lost(snap.wall_s, t_s):
                 return
             self.strike_done = True
+            self.strike.conclude(t_s)  # the arrival time flown, as the plans table has it
             if arrivals:
                 spread = max(arrivals.values()) - min(arrivals.values())
                 plan = self.strike.plan_in_force

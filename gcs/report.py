@@ -3,11 +3,15 @@
 JSON keys: ``outcome`` ({succeeded, why}), ``plans`` (each: t_s, reason, team, eta_s, team_cost, vehicles
 [{id, v_mps, cost, path_km, offset_s, arrival_t_s, constraint}], timing {mode, order, intervals_s,
 windows_s}, plus arrival_t_s (T_S when sequenced), mission_cost, dropped, the situation it was
-planned from and the planning time), ``faults`` ([{t_s, vehicle, kind, value}] as detected by
-the GCS from the vehicles' parameters), ``arrivals`` ({vehicle id: t_s}), ``planned_arrivals``
+planned from and the planning time), ``faults`` ([{t_s, vehicle, kind, value, source, value_std,
+detected_at_s}]: kind "actuator" (value k) or "sensor" (value m), source "reported" (the
+vehicle's parameters) or "detected" (its telemetry; value_std, detected_at_s)), ``repairs``
+([{t_s, vehicle, kind, value}]: a limit back at its nominal value, value the k or m it has
+again, ~1; never in ``faults``), ``arrivals`` ({vehicle id: t_s}), ``planned_arrivals``
 ({vehicle id: the time it flew to: the team's, or T_S + its offset with tight / loose
 sequencing}), ``arrival_errors_s`` ({vehicle id: arrival - planned}), ``arrival_spread_s``,
-``dropped`` ([ids]), ``surveillance`` ({members, split, alpha, team_cost, completion_h,
+``dropped`` ([ids] dropped from the strike team and not planned back into it after a repair),
+``surveillance`` ({members, split, alpha, team_cost, completion_h,
 vehicles [...], alternative} of the first surveillance plan, with ``t_s`` its mission time,
 ``coverage`` [[t_s, fraction of the region swept], ...] over time and ``replans`` [{t_s,
 reasons [{reason, vehicle}], coverage, remaining_km2, plan_ms, chosen, alternative}], each team
@@ -24,6 +28,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from mavwire.faults import FaultKind, FaultSource
 
 from mavwire import MissionItem
 
@@ -78,6 +84,7 @@ class MissionRecord:
     method: str
     plans: list[dict] = field(default_factory=list)
     faults: list[dict] = field(default_factory=list)
+    repairs: list[dict] = field(default_factory=list)  # limits back at nominal (not faults)
     arrivals: dict[int, float] = field(default_factory=dict)
     planned_arrivals: dict[int, float] = field(default_factory=dict)  # each vehicle's time as flown to
     dropped: list[int] = field(default_factory=list)
@@ -108,6 +115,7 @@ class MissionRecord:
         finished = ints(sur.pop("finished_t_s", {})) if sur else {}
         out = d.get("outcome") or {}
         return cls(scenario=d["scenario"], method=d["method"], plans=list(d["plans"]), faults=list(d["faults"]),
+                   repairs=list(d.get("repairs") or []),
                    arrivals=ints(d["arrivals"]), planned_arrivals=ints(d.get("planned_arrivals")),
                    dropped=list(d["dropped"]), surveillance=sur,
                    survey_finished=finished, events=list(d["events"]), links=list(d["links"]),
@@ -155,11 +163,21 @@ class MissionRecord:
         if vid not in self.dropped:
             self.dropped.append(vid)
 
-    def fault(self, t_s, vid: int, kind: str, value: float, *, source: str = "reported",
+    def rejoin(self, vid: int) -> None:
+        """A dropped vehicle planned back into the strike team (after a repair)."""
+        if vid in self.dropped:
+            self.dropped.remove(vid)
+
+    def fault(self, t_s, vid: int, kind: FaultKind, value: float, *, source: FaultSource = FaultSource.REPORTED,
               value_std: float | None = None, detected_at_s: float | None = None) -> None:
-        """A fault: ``source`` "reported" (the vehicle's parameters) or "detected" (its telemetry)."""
-        self.faults.append({"t_s": _f(t_s), "vehicle": vid, "kind": kind, "value": float(value), "source": source,
-                            "value_std": _f(value_std), "detected_at_s": _f(detected_at_s)})
+        """A fault: ``source`` reported (the vehicle's parameters) or detected (its telemetry)."""
+        self.faults.append({"t_s": _f(t_s), "vehicle": vid, "kind": FaultKind(kind).value, "value": float(value),
+                            "source": FaultSource(source).value, "value_std": _f(value_std),
+                            "detected_at_s": _f(detected_at_s)})
+
+    def repair(self, t_s, vid: int, kind: FaultKind, value: float) -> None:
+        """A repair: vehicle ``vid``'s ``kind`` limit back at nominal (``value``: its k or m now)."""
+        self.repairs.append({"t_s": _f(t_s), "vehicle": vid, "kind": FaultKind(kind).value, "value": float(value)})
 
     def probe(self, vid: int, t_s: float, end_t_s: float, v_mps: float, outcome: str) -> None:
         """Vehicle ``vid`` flown at ``v_mps`` (its v_max) from ``t_s`` to ``end_t_s`` to measure its limit."""
@@ -233,6 +251,7 @@ class MissionRecord:
         return {
             "scenario": self.scenario, "method": self.method,
             "outcome": {"succeeded": self.succeeded, "why": self.outcome}, "plans": self.plans, "faults": self.faults,
+            "repairs": self.repairs,
             "arrivals": {str(k): v for k, v in sorted(self.arrivals.items())},
             "arrival_spread_s": self.arrival_spread_s, "dropped": self.dropped,
             "planned_arrivals": {str(k): v for k, v in sorted(self.planned_arrivals.items())},

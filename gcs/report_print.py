@@ -2,8 +2,8 @@
 
 Tables in plain words (the thesis's symbols are in docs/glossary.md): the plans (when each was
 made and why, the team and who was dropped, the ETA and the arrival time flown, team and
-mission cost, the speeds), the faults, the arrivals at the target and their spread, the
-surveillance team. Headers are short words on up to two lines, so they fit an 80-column
+mission cost, the speeds), the faults, the repairs, the arrivals at the target and their
+spread, the surveillance team. Headers are short words on up to two lines, so they fit an 80-column
 terminal as a whole (a long cell may wrap at a space); piped, the console is wide
 (:func:`gcs.console_log.make_console`) and nothing wraps.
 """
@@ -52,6 +52,13 @@ def _faults(record):
     return t
 
 
+def _repairs(record):
+    t = _table("repairs (limits back at nominal)", "at t (s)", "UAV", "kind", "k or m now")
+    for r in record.repairs:
+        t.add_row(_num(r["t_s"], ".2f"), str(r["vehicle"]), r["kind"], f"{r['value']:.3f}")
+    return t
+
+
 def _arrivals(record):
     t = _table("arrivals at the target", "UAV", "at t (s)", "vs plan (s)")
     planned = record.plans[-1]["flown_arrival_t_s"] if record.plans else float("nan")
@@ -78,6 +85,8 @@ def print_record(record, console) -> None:
     console.print(_plans(record))
     if record.faults:
         console.print(_faults(record))
+    if record.repairs:
+        console.print(_repairs(record))
     if record.arrivals:
         console.print(_arrivals(record))
         console.print(f"arrival spread: [bold]{record.arrival_spread_s:.3f} s[/bold]; "

@@ -14,7 +14,10 @@ offset with tight or loose sequencing, :func:`gcs.arrival.solve_speed`); when a
 member can no longer make the team's time but all can make a later one, the arrival moves
 there; when no common time is left, the coordination manager decides again (a re-plan, once
 per plan: ``behind-schedule``). A member whose throttle hints at a loss its speed cannot show
-is flown at its v_max for a while instead (:mod:`gcs.speed_probe`).
+is flown at its v_max for a while instead (:mod:`gcs.speed_probe`). The log says a move once
+the time has moved :data:`ARRIVAL_MOVE_LOGGED_S` since the last it said; the report's plans
+keep every move (``flown_arrival_t_s``), and :meth:`StrikeFlight.conclude` logs the time the
+team flew to when the strike ends, so the log's last word agrees with the plans table.
 
 Part of :class:`gcs.mission_core.MissionCore` (it records, announces and asks for uploads
 through it); sans-I/O like it.
@@ -148,6 +151,7 @@ class StrikeFlight:
                                  airspeed_mps=a.v_mps)
             missions[m.sysid] = items
             m.phase = Phase.STRIKE
+            core.record.rejoin(a.id)  # dropped before, planned back in (after a repair)
             # the vehicle flies its old mission until it takes this one: its items, seqs and
             # path are adopted then (a reached event or a seq of the old one must not count)
             self.pending[m.sysid] = (wps[1:], len(items) - 1, a.v_mps)
@@ -318,6 +322,17 @@ class StrikeFlight:
             self.logged_arrival_t_s = t
             self.core.say(f"arrival moved from t={target if said is None else said:.2f} s to t={t:.2f} s: {why}",
                           max(t_s for *_, t_s in todo))
+
+    def conclude(self, t_s: float | None) -> None:
+        """The strike is over: one log line with the arrival time the team flew to at the end
+        (moves under :data:`ARRIVAL_MOVE_LOGGED_S` were not logged on the way)."""
+        if self.plan_in_force is None or self.arrival_t_s is None:
+            return
+        said = self.logged_arrival_t_s
+        unsaid = "" if said is None or abs(self.arrival_t_s - said) < 0.005 else \
+            f" (the log last said t={said:.2f} s: moves under {ARRIVAL_MOVE_LOGGED_S:.0f} s are not logged in flight)"
+        seq = " + each member's offset" if self.plan_in_force.timing.sequenced else ""
+        self.core.say(f"strike over: the team flew to arrive at t={self.arrival_t_s:.2f} s{seq}{unsaid}", t_s)
 
     def _planned_v_max_differs(self, m: "Member") -> bool:
         planned = {x.id: x.v_max_mps for x in self.plan_in_force.situation} if self.plan_in_force else {}

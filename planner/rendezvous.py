@@ -55,6 +55,7 @@ class PlanReason(Choice):
     BEHIND_SCHEDULE = "behind-schedule"  # a member cannot make the planned arrival any more
     RESUMED = "resumed"  # a restarted GCS found the missions in force no longer those of its plan
     POPUP_THREAT = "popup-threat"  # a vehicle found a radar not known at the start (thesis Ch. 3.1)
+    REPAIR = "repair"  # a member's limit came back to nominal: planned with it (a dropped one may rejoin)
 
 
 @dataclass(frozen=True)
