@@ -17,14 +17,14 @@ messages to send, and calls ``poll`` no later than :attr:`deadline`.
   item (re-requested after 250 ms) -> MISSION_ACK(ACCEPTED).  Duplicates are ignored; legacy
   MISSION_ITEM is accepted and converted.  With ``window`` > 1 up to that many requests are
   out at once (for vehicles that answer each request on its own, as ArduPilot).
-- :class:`ClearTransfer`: MISSION_CLEAR_ALL -> MISSION_ACK.
+- :class:`ClearTransfer`: MISSION_CLEAR_ALL -> MISSION_ACK (CLEAR_ALL re-sent as COUNT is).
 
 A message that expects an answer is sent again when none came within the link's retransmission
 timeout: ``srtt + 4 rttvar`` of the round trips measured (:class:`gcs.round_trip.RoundTrip`; RFC
 6298, Karn's rule: no sample from a re-sent message; given one, shared by the transfers of one
 vehicle, as TCP shares a host's, RFC 2140, so that a transfer's first messages are re-sent after
 the link's round trip too), at least :data:`MIN_RESEND_S`, doubled on the second
-consecutive re-send (:data:`MAX_BACKOFF`), and at most the step's timeout (``timeout_s`` for COUNT, items and REQUEST_LIST,
+consecutive re-send (:data:`MAX_BACKOFF`), and at most the step's timeout (``timeout_s`` for COUNT, items, REQUEST_LIST and CLEAR_ALL,
 ``item_timeout_s`` for item requests); before the first measurement, ``item_timeout_s``. On a
 lossy link a lost item then costs tens of milliseconds instead of a vehicle's 1 s re-request.
 An upload's re-sent item that the vehicle already has is answered MISSION_ACK(INVALID_SEQUENCE)
@@ -163,17 +163,6 @@ class _Transfer:
             return False
         return True
 
-    def _retry(self, now: float, timeout: float, limit: int | None = None) -> bool:
-        """Count a timeout; False (and TIMEOUT result) when retries are exhausted."""
-        limit = self.retries if limit is None else limit
-        if self.retries_done >= limit:
-            self._finish(TransferResult.TIMEOUT, f"no answer in step {self.step.value} after {limit} retries")
-            return False
-        self.retries_done += 1
-        self.total_retries += 1
-        self.deadline = now + timeout
-        return True
-
     first_step: Step = Step.IDLE
 
     def _first_message(self):
@@ -186,11 +175,8 @@ class _Transfer:
         self.step = self.first_step
         self._progress(now, self.timeout_s)
         first = self._first_message()
-        self._arm_first(now)
+        self._sent(now, self.timeout_s)
         return [first]
-
-    def _arm_first(self, now: float) -> None:
-        """The re-send timer of the first message (default: the step timeout, as ``_retry``)."""
 
     def _progress(self, now: float, timeout: float) -> None:
         """The peer answered: retries reset, the give-up time moves, the round trip is measured."""
@@ -286,10 +272,6 @@ class UploadTransfer(_Transfer):
         self._highest_sent = max(self._highest_sent, seq)
         return self._messages[seq]
 
-
-    def _arm_first(self, now: float) -> None:
-        self._sent(now, self.timeout_s)
-
     def handle(self, msg, now: float) -> list:
         if not self._mine(msg) or self.step is Step.IDLE:
             self.ignored += 1
@@ -378,9 +360,6 @@ class DownloadTransfer(_Transfer):
     def _first_message(self):
         return self._request_list()
 
-    def _arm_first(self, now: float) -> None:
-        self._sent(now, self.timeout_s)
-
     def _request_list(self):
         return mavlink.MAVLink_mission_request_list_message(self.target_system, self.target_component, self.mission_type)
 
@@ -468,6 +447,7 @@ class ClearTransfer(_Transfer):
         if not self._mine(msg) or self.step is Step.IDLE or msg.get_type() != "MISSION_ACK":
             self.ignored += 1
             return []
+        self._progress(now, self.timeout_s)  # the round trip, if CLEAR_ALL went once (Karn)
         if msg.type == mavlink.MAV_MISSION_ACCEPTED:
             self._finish(TransferResult.SUCCESS)
         else:
@@ -475,6 +455,7 @@ class ClearTransfer(_Transfer):
         return []
 
     def poll(self, now: float) -> list:
-        if self.done or self.step is Step.IDLE or now < self.deadline:
+        if not self._resend_due(now):
             return []
-        return [self._clear()] if self._retry(now, self.timeout_s) else []
+        self._sent(now, self.timeout_s, resend=True)
+        return [self._clear()]

@@ -446,19 +446,44 @@ def test_download_error_ack():
 
 
 def test_clear_success_and_timeout():
+    """CLEAR_ALL is re-sent as COUNT is: after the item timeout (no round trip measured yet),
+    backing off to the step timeout; TIMEOUT after RETRIES + 1 step timeouts of silence."""
     v = RefVehicle(mission=make_items(3))
     c = ClearTransfer(VEH)
     run(c, v)
     assert c.result is TransferResult.SUCCESS and v.mission == []
     c = ClearTransfer(VEH)
-    c.start(0.0)
-    msgs = 1
-    now = 0.0
+    assert [m.get_type() for m in c.start(0.0)] == ["MISSION_CLEAR_ALL"]
+    give_up = (RETRIES + 1) * TIMEOUT_S
+    expected = _resend_times(0.0, ITEM_TIMEOUT_S, TIMEOUT_S, give_up)
+    got, now = [], 0.0
     while not c.done:
-        now += TIMEOUT_S
-        msgs += len(c.poll(now))
-    assert c.result is TransferResult.TIMEOUT and msgs == RETRIES + 1
-    assert now == pytest.approx((RETRIES + 1) * TIMEOUT_S)
+        assert c.poll(c.deadline - 1e-6) == []  # nothing before the deadline
+        now = c.deadline
+        out = c.poll(now)
+        if out:
+            assert [m.get_type() for m in out] == ["MISSION_CLEAR_ALL"]
+            got.append(now)
+    assert got == pytest.approx(expected) and len(got) >= RETRIES
+    assert c.result is TransferResult.TIMEOUT and now == pytest.approx(give_up)
+    assert c.error.step is Step.CLEAR and c.total_retries == len(expected)
+
+
+def test_clear_measures_the_round_trip_of_a_clear_all_sent_once():
+    """The ACK of a CLEAR_ALL sent once is a round-trip sample; one answering a re-sent one is
+    not (Karn's rule)."""
+    wire = Wire()
+    ack = wire.to_gcs(mavlink.MAVLink_mission_ack_message(255, 190, mavlink.MAV_MISSION_ACCEPTED, 0))
+    c = ClearTransfer(VEH)
+    c.start(1.0)
+    c.handle(ack, 1.006)
+    assert c.result is TransferResult.SUCCESS and c.round_trip.srtt == pytest.approx(0.006)
+    c = ClearTransfer(VEH)
+    c.start(0.0)
+    (again,) = c.poll(ITEM_TIMEOUT_S)
+    assert again.get_type() == "MISSION_CLEAR_ALL"
+    c.handle(ack, ITEM_TIMEOUT_S + 0.006)
+    assert c.result is TransferResult.SUCCESS and c.round_trip.samples == 0
 
 
 # ------------------------------------------------------------------ properties
