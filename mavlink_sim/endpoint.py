@@ -23,9 +23,10 @@ then the replay and new-stream rules, per (link id, system, component)); the par
 never holds the key. Unsigned, wrongly signed, replayed and stale-stream messages are
 rejected, each reason counted. The key is never logged or shown.
 
-Who may command (:mod:`mavlink_sim.sender_policy`): writes (mission, parameters, commands,
-mode) are obeyed only from the GCS system id and only when they name this vehicle; the
-others are refused and counted (``refused_not_gcs``, ``refused_broadcast``).
+Who may talk to it (:mod:`mavlink_sim.sender_policy`, the vehicle's SYSID_MYGCS / SYSID_ENFORCE
+as ArduPilot's): with SYSID_ENFORCE = 1 only its GCS's messages are handled; writes (mission,
+parameters, commands, mode) only when they name this vehicle; the others are refused and
+counted (``refused_not_gcs``, ``refused_broadcast``).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from typing import Callable
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mavlink_sim.outbox import Outgoing
-from mavlink_sim.sender_policy import GCS_SYSID, Refusal, SenderPolicy
+from mavlink_sim.sender_policy import Refusal, SenderPolicy
 from mavwire.signing import SIGNING_EPOCH_UNIX_S, MessageSigning, Verdict, check_key
 
 __all__ = ["LinkCounters", "UdpEndpoint", "open_endpoints", "SIGNING_EPOCH_UNIX_S"]
@@ -63,7 +64,7 @@ class LinkCounters:
     rejected_bad_signature: int = 0  # signing on: wrong key or altered bytes
     rejected_replay: int = 0  # signing on: genuine, but not later than its stream's last message
     rejected_stale_stream: int = 0  # signing on: genuine, a new stream over a minute behind
-    refused_not_gcs: int = 0  # writes from a system that is not the GCS (sender_policy)
+    refused_not_gcs: int = 0  # SYSID_ENFORCE = 1: not from SYSID_MYGCS; writes from system 0 (sender_policy)
     refused_broadcast: int = 0  # writes to every system (target 0) (sender_policy)
     messages_out: int = 0
     send_errors: int = 0  # socket errors, and messages that could not be packed (a bug)
@@ -77,7 +78,7 @@ class UdpEndpoint:
                  gcs_address: tuple[str, int] | None = ("127.0.0.1", 14550),
                  signing_key: bytes | None = None, peer_timeout_s: float = 10.0,
                  max_peers: int = 16, signing_clock: Callable[[], float] = time.time,
-                 gcs_sysid: int | None = GCS_SYSID):
+                 policy: SenderPolicy | None = None):
         self._signer = (MessageSigning(check_key(signing_key), wall_clock_s=signing_clock)
                         if signing_key is not None else None)
         self.sysid, self.compid = sysid, compid
@@ -87,7 +88,7 @@ class UdpEndpoint:
         self.signing = self._signer is not None
         if self._signer is not None:
             self._signer.setup_encoder(self.mav)
-        self.policy = SenderPolicy(sysid, gcs_sysid)
+        self.policy = policy if policy is not None else SenderPolicy(sysid)  # ArduPilot's defaults
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.setblocking(False)
@@ -250,14 +251,17 @@ class UdpEndpoint:
 
 
 def open_endpoints(sysids, *, bind_host: str, ports=None, gcs_address: tuple[str, int] | None,
-                   signing_key: bytes | None, signing_clock: Callable[[], float] = time.time) -> list[UdpEndpoint]:
-    """One endpoint per sysid on ``bind_host`` (``ports[i]``, or ephemeral); none left open on failure."""
+                   signing_key: bytes | None, signing_clock: Callable[[], float] = time.time,
+                   policies=None) -> list[UdpEndpoint]:
+    """One endpoint per sysid on ``bind_host`` (``ports[i]``, or ephemeral), each with its
+    sender policy (``policies[i]``); none left open on failure."""
     links: list[UdpEndpoint] = []
     try:
         for i, sysid in enumerate(sysids):
             port = 0 if ports is None else int(ports[i])
             links.append(UdpEndpoint(sysid=sysid, bind=(bind_host, port), gcs_address=gcs_address,
-                                     signing_key=signing_key, signing_clock=signing_clock))
+                                     signing_key=signing_key, signing_clock=signing_clock,
+                                     policy=None if policies is None else policies[i]))
     except BaseException:
         for link in links:
             link.close()

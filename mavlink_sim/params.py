@@ -1,7 +1,8 @@
 """Parameters of a simulated vehicle and the MAVLink parameter protocol (SPEC 6.3, 6.4).
 
-All parameters are MAV_PARAM_TYPE_REAL32. Names follow ArduPlane / ArduPilot SITL where
-one exists:
+All parameters are MAV_PARAM_TYPE_REAL32 on the wire. Names follow ArduPlane / ArduPilot SITL
+where one exists; SYSID_MYGCS and SYSID_ENFORCE are integers there, and a value set is cut to a
+whole number as ArduPilot's ``AP_Param::set_float`` does (v + 0.01 towards v's sign, truncated):
 
 =================  =====  ===  ==========================================================
 name               unit   rw   meaning
@@ -27,6 +28,10 @@ SIM_ACCEL_MAX      m/s^2  ro   acceleration limit |u2| (eq. 3.6)
 WP_RADIUS          m      rw   waypoint acceptance radius when an item's param2 is 0 (ArduPlane)
 WP_LOITER_RAD      m      rw   loiter radius (raised to 1.1 x the turn radius) (ArduPlane)
 SYSID_THISMAV      1      ro   MAVLink system id (ArduPilot)
+SYSID_MYGCS        1      rw   the GCS's system id, 1..255, default 255 (ArduPilot)
+SYSID_ENFORCE      1      rw   1: accept MAVLink only from SYSID_MYGCS and this system;
+                               0 (default): from any system (ArduPilot;
+                               :mod:`mavlink_sim.sender_policy`)
 =================  =====  ===  ==========================================================
 
 Names travel as :mod:`mavwire.param_id` encodes and decodes them (the GCS uses the same module).
@@ -54,6 +59,8 @@ class ParamSpec:
     lo: float = -math.inf
     hi: float = math.inf
     lo_open: bool = False
+    integer: bool = False  # an integer parameter on ArduPilot: stored as a whole number
+    default: float | None = None  # the value a vehicle starts with unless its config gives one
 
 
 PARAM_SPECS: tuple[ParamSpec, ...] = (
@@ -72,6 +79,8 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("WP_RADIUS", "m", True, 0.0, 1e5),
     ParamSpec("WP_LOITER_RAD", "m", True, 0.0, 1e5),
     ParamSpec("SYSID_THISMAV", "", False),
+    ParamSpec("SYSID_MYGCS", "", True, 1.0, 255.0, integer=True, default=255.0),
+    ParamSpec("SYSID_ENFORCE", "", True, 0.0, 1.0, integer=True, default=0.0),
 )
 
 
@@ -86,11 +95,12 @@ class ParamTable:
     def __init__(self, values: dict[str, float]):
         self.specs = {s.name: s for s in PARAM_SPECS}
         self.names = [s.name for s in PARAM_SPECS]
+        values = {**{s.name: s.default for s in PARAM_SPECS if s.default is not None}, **values}
         missing = set(self.names) - set(values)
         extra = set(values) - set(self.names)
         if missing or extra:
             raise ValueError(f"parameter values: missing {sorted(missing)}, unknown {sorted(extra)}")
-        self._values = {n: float(values[n]) for n in self.names}
+        self._values = {n: self._as_stored(n, values[n]) for n in self.names}
 
     def __getitem__(self, name: str) -> float:
         return self._values[name]
@@ -107,9 +117,19 @@ class ParamTable:
             return False
         return True
 
-    def store(self, name: str, value: float) -> bool:
-        """Set a value (no permission check); True when it changed."""
+    def _as_stored(self, name: str, value: float) -> float:
         v = float(value)
+        if self.specs[name].integer and math.isfinite(v):
+            return float(math.trunc(v + math.copysign(0.01, v)))  # AP_Param::set_float's rounding
+        return v
+
+    def get(self, name: str, default: float | None = None) -> float | None:
+        return self._values.get(name, default)
+
+    def store(self, name: str, value: float) -> bool:
+        """Set a value (no permission check; an integer parameter cut as ArduPilot does); True when
+        it changed."""
+        v = self._as_stored(name, value)
         changed = self._values[name] != v
         self._values[name] = v
         return changed

@@ -124,23 +124,24 @@ class Simulator(SimulatorViews):
         self._lat0 = np.array([c.home_lat_deg for c in configs])
         self._lon0 = np.array([c.home_lon_deg for c in configs])
         self._h0 = np.array([c.home_alt_m for c in configs])
-        self._links = open_endpoints([c.sysid for c in configs], bind_host=bind_host, ports=ports,
-                                     gcs_address=gcs_address, signing_key=signing_key,
-                                     signing_clock=signing_clock)
-        self._tcp = None
-        if tcp_listen is not None or tcp_connect is not None:
-            try:
-                self._tcp = TcpLinks(sysids=[c.sysid for c in configs], listen=tcp_listen, connect=tcp_connect,
-                                     signing_key=signing_key, signing_clock=signing_clock)
-            except BaseException:
-                for link in self._links:
-                    link.close()
-                raise
         self.vehicles = [
             SimVehicle(c, Airframe(self.fleet, i), epoch_us=self.epoch_us, telemetry_hz=telemetry_hz,
                        faults=[f for f in faults if f.sysid == c.sysid], speedup=self.clock.speedup,
                        dt_s=self.dt_s, stream_phase=(i * _STREAM_STAGGER) % 1.0)
             for i, c in enumerate(configs)]
+        policies = [v.policy for v in self.vehicles]  # each vehicle's SYSID_MYGCS / SYSID_ENFORCE
+        self._links = open_endpoints([c.sysid for c in configs], bind_host=bind_host, ports=ports,
+                                     gcs_address=gcs_address, signing_key=signing_key,
+                                     signing_clock=signing_clock, policies=policies)
+        self._tcp = None
+        if tcp_listen is not None or tcp_connect is not None:
+            try:
+                self._tcp = TcpLinks(sysids=[c.sysid for c in configs], listen=tcp_listen, connect=tcp_connect,
+                                     signing_key=signing_key, signing_clock=signing_clock, policies=policies)
+            except BaseException:
+                for link in self._links:
+                    link.close()
+                raise
         self._by_sysid = {c.sysid: i for i, c in enumerate(configs)}
         self.threats = ThreatWatch(threats, len(configs))
         self._next_fault_s: float | None = None
@@ -395,7 +396,8 @@ class Simulator(SimulatorViews):
             return
         for msg, addr in self._tcp.on_readable(i):
             for k in range(len(self.vehicles)):
-                self._deliver(k, msg, addr, now_wall)
+                if self._tcp.admits(k, msg):
+                    self._deliver(k, msg, addr, now_wall)
 
     def _on_tick(self, now_wall: float) -> float:
         """After the messages: protocol retries, real-time stepping, telemetry; the next wait (s)."""

@@ -11,8 +11,9 @@ same. One :class:`TcpLinks` serves all the vehicles of a simulator, as a MAVLink
 - Framing and signing are those of UDP: each vehicle's endpoint packs (and signs) its messages
   (:meth:`mavlink_sim.endpoint.UdpEndpoint.pack`); incoming frames are parsed from the byte
   stream (a frame may span reads), checked by :meth:`mavwire.signing.MessageSigning.verify_message`
-  when a key is set, and the writes the sender policy refuses are dropped
-  (:mod:`mavlink_sim.sender_policy`); each drop is counted in :class:`TcpCounters`.
+  when a key is set, and what every vehicle's sender policy refuses is dropped
+  (:mod:`mavlink_sim.sender_policy`); each drop is counted in :class:`TcpCounters`. A message
+  some vehicles refuse goes only to the others (:meth:`TcpLinks.admits`).
 - A connection is known to the vehicles by a pseudo-address ``("tcp:HOST", PORT)`` of its peer
   (:func:`is_stream_address`), so replies find their way back.
 
@@ -32,7 +33,7 @@ from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from mavlink_sim.sender_policy import GCS_SYSID, SenderPolicy
+from mavlink_sim.sender_policy import SenderPolicy
 from mavwire.signing import MessageSigning, Verdict, check_key
 
 __all__ = ["TcpLinks", "TcpCounters", "is_stream_address", "STREAM_PREFIX", "MAX_PENDING_BYTES", "RECONNECT_S"]
@@ -57,7 +58,7 @@ class TcpCounters:
     messages_in: int = 0  # valid messages decoded
     bad_frames: int = 0  # undecodable frames in the stream
     rejected_signature: int = 0  # signing on: unsigned, wrongly signed, replayed or stale
-    refused: int = 0  # writes the sender policy refused
+    refused: int = 0  # messages every vehicle's sender policy refused
     messages_out: int = 0
     dropped_peers: int = 0  # peers closed for an error or for not reading
 
@@ -75,12 +76,12 @@ class TcpLinks:
 
     def __init__(self, *, sysids, listen: tuple[str, int] | None = None, connect: tuple[str, int] | None = None,
                  signing_key: bytes | None = None, signing_clock: Callable[[], float] = time.time,
-                 gcs_sysid: int | None = GCS_SYSID):
+                 policies=None):
         if (listen is None) == (connect is None):
             raise ValueError("expected listen=(host, port) or connect=(host, port)")
         self._signer = (MessageSigning(check_key(signing_key), wall_clock_s=signing_clock)
                         if signing_key is not None else None)
-        self._policies = [SenderPolicy(s, gcs_sysid) for s in sysids]
+        self._policies = list(policies) if policies is not None else [SenderPolicy(s) for s in sysids]
         self._connect_to = connect
         self._next_connect_s = 0.0
         self._conns: dict[socket.socket, _Conn] = {}
@@ -180,6 +181,10 @@ class TcpLinks:
                 good.append(m)
         self.counters.messages_in += len(good)
         return good
+
+    def admits(self, index: int, msg) -> bool:
+        """May vehicle ``index`` (of ``sysids``) handle ``msg``? (its sender policy)"""
+        return self._policies[index].refusal(msg) is None
 
     # ------------------------------------------------------------------ send
     def owns(self, addr) -> bool:

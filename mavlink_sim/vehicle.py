@@ -56,6 +56,7 @@ from mavlink_sim.navigation import Navigator
 from mavlink_sim.outbox import Address, Outbox
 from mavlink_sim.params import ParamTable, rate_hz_of_dt
 from mavlink_sim.plane_modes import PlaneMode
+from mavlink_sim.sender_policy import SenderPolicy
 from mavlink_sim.streams import StreamSchedule
 from mavwire import MissionItem
 from mavwire.faults import FaultKind
@@ -112,6 +113,7 @@ class SimVehicle:
             "WP_LOITER_RAD": cfg.loiter_radius_m,
             "SYSID_THISMAV": float(cfg.sysid),
         })
+        self.policy = SenderPolicy(cfg.sysid, self.params)  # who it listens to: SYSID_MYGCS / SYSID_ENFORCE
         self.mission = VehicleMissionProtocol(
             sysid=cfg.sysid, home=home_item(cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_m))
         self._mission_gen = self.mission.generation

@@ -2,8 +2,9 @@
 
 GCS side: a system is believed only from the address it was discovered at (gcs.address_pins),
 so a third socket's PARAM_VALUE AIRSPEED_MAX "from UAV1" is not a fault, and it is reported
-once.  Vehicle side: writes only from the GCS system id and never broadcast
-(mavlink_sim.sender_policy).  Every wait is bounded.
+once.  Vehicle side (mavlink_sim.sender_policy): with SYSID_ENFORCE = 1, set by the GCS as on
+ArduPlane (whose default, 0, the simulator shares), nothing from another system id is handled;
+broadcast writes never are.  Every wait is bounded.
 """
 
 from __future__ import annotations
@@ -121,6 +122,14 @@ def test_a_vehicle_back_at_another_address_is_believed_there_once_its_link_was_l
     asyncio.run(main())
 
 
+def enforce_sysid(gcs: Client, sim: Simulator, sysids) -> None:
+    """The GCS (system 255, SYSID_MYGCS) sets SYSID_ENFORCE = 1, as an operator does on ArduPlane."""
+    for s in sysids:
+        gcs.send(mavlink.MAVLink_param_set_message(s, 1, b"SYSID_ENFORCE", 1.0, mavlink.MAV_PARAM_TYPE_INT8),
+                 ("127.0.0.1", sim.port(s)))
+        assert gcs.wait_type("PARAM_VALUE", s, param_id="SYSID_ENFORCE").param_value == 1.0
+
+
 def test_writes_from_a_third_party_or_to_every_vehicle_are_refused_and_reads_still_served():
     gcs, third, spoof_gcs = Client(), Client(sysid=254, compid=190), Client()
     mission = [MissionItem.from_message(waypoint(0, 45.01, -74.98)), MissionItem.from_message(waypoint(1, 45.02, -74.97))]
@@ -130,6 +139,10 @@ def test_writes_from_a_third_party_or_to_every_vehicle_are_refused_and_reads_sti
                 sim.load_mission(s, mission)
             loaded = {s: sim.mission_items(s) for s in (1, 2)}
             assert all(len(items) >= len(mission) for items in loaded.values())
+            # anyone may read (SYSID_ENFORCE = 0, ArduPlane's default)
+            third.send(mavlink.MAVLink_param_request_read_message(1, 1, b"SYSID_THISMAV", -1), ("127.0.0.1", sim.port(1)))
+            assert third.wait_type("PARAM_VALUE", 1).param_value == 1.0
+            enforce_sysid(gcs, sim, (1, 2))
             for s in (1, 2):
                 addr = ("127.0.0.1", sim.port(s))
                 third.send(mavlink.MAVLink_mission_clear_all_message(0, 0, 0), addr)  # broadcast, not the GCS
@@ -147,9 +160,12 @@ def test_writes_from_a_third_party_or_to_every_vehicle_are_refused_and_reads_sti
                 assert (c.refused_not_gcs, c.refused_broadcast) == (3, 2)
                 assert sim.mission_items(s) == loaded[s]
             assert sim.speedup() == 3.0
-            # anyone may still read
+            # with SYSID_ENFORCE = 1 the third party is not answered either (ArduPilot's accept_packet)
+            third.drain()
             third.send(mavlink.MAVLink_param_request_read_message(1, 1, b"SYSID_THISMAV", -1), ("127.0.0.1", sim.port(1)))
-            assert third.wait_type("PARAM_VALUE", 1).param_value == 1.0
+            third.pump(0.5)
+            assert not [m for m, _, _ in third.inbox if m.get_type() == "PARAM_VALUE"]
+            assert sim.counters(1).refused_not_gcs == 4
             # and the GCS, naming the vehicle, is obeyed
             gcs.send(mavlink.MAVLink_param_set_message(1, 1, b"SIM_SPEEDUP", 2.0, mavlink.MAV_PARAM_TYPE_REAL32),
                      ("127.0.0.1", sim.port(1)))
