@@ -6,7 +6,9 @@ it identical, read AIRSPEED_MAX, start the mission with ``MissionRaw.start_missi
 MAVSDK turns into ArduPilot's DO_SET_MODE AUTO), see the vehicle fly it (position changes,
 mission progress advances) and see a fault as a changed AIRSPEED_MAX. The mission is uploaded
 in the form ArduPlane reports back (home at item 0, GLOBAL_RELATIVE_ALT waypoints, the speed
-item in frame 0), as a GCS that reads back from ArduPilot would.
+item in frame 0), as a GCS that reads back from ArduPilot would. And MAVSDK with its default
+ground-station system id (245, not ArduPilot's SYSID_MYGCS 255) uploads and starts a mission,
+as it does on an ArduPlane with SYSID_ENFORCE = 0, ArduPlane's default and the simulator's.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import pytest
 
 mavsdk = pytest.importorskip("mavsdk", minversion="4.0", reason="MAVSDK is a test extra (pip install -e '.[test]')")
 
-from mavsdk import Autopilot, Configuration, Vehicle  # noqa: E402
+from mavsdk import Autopilot, ComponentType, Configuration, Vehicle  # noqa: E402
 from mavsdk.asyncio import Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync  # noqa: E402
 from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
@@ -86,8 +88,7 @@ def test_mavsdk_discovers_uploads_downloads_starts_and_sees_a_fault():
         port = free_udp_port()
         cfgs = configs()
         with Simulator(cfgs, gcs_address=("127.0.0.1", port), speedup=10.0) as sim:
-            # MAVSDK's ground station is system 245 by default; the simulator obeys writes only from
-            # ArduPilot's SYSID_MYGCS (255, see mavlink_sim.sender_policy), so MAVSDK is told to be 255
+            # MAVSDK as system 255, ArduPilot's SYSID_MYGCS (its default, 245, is the next test's)
             async with Mavsdk(Configuration.create_manual(GCS_SYSID, 190, True)) as sdk:
                 await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
                 systems = await discover(sdk, len(SYSIDS), 15.0)
@@ -123,3 +124,26 @@ async def fly_and_fault(system, raw: MissionRawAsync, sim: Simulator, cfg: Vehic
     sim.inject_fault(cfg.sysid, "actuator", 0.5)
     await asyncio.sleep(0.5)
     assert await param.get_param_float("AIRSPEED_MAX") == pytest.approx(110.0)
+
+
+def test_mavsdk_with_its_default_system_id_uploads_and_starts_a_mission():
+    async def main():
+        port = free_udp_port()
+        cfg = configs()[0]
+        config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+        assert config.system_id == 245  # MAVSDK's default: not the simulator's SYSID_MYGCS (255)
+        with Simulator([cfg], gcs_address=("127.0.0.1", port), speedup=10.0) as sim:
+            async with Mavsdk(config) as sdk:
+                await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+                system = (await discover(sdk, 1, 15.0))[cfg.sysid]
+                raw = MissionRawAsync(system)
+                sent = mission(cfg)
+                await raw.upload_mission(sent)
+                assert len(sim.mission_items(cfg.sysid)) == len(sent)
+                await raw.start_mission()
+                assert sim.nav_mode(cfg.sysid) == 10  # AUTO
+                progress = await first(raw.subscribe_mission_progress(), lambda p: p.current >= 3, 60.0)
+                assert progress.total == len(sent)
+                assert sim.counters(cfg.sysid).refused_not_gcs == 0
+
+    asyncio.run(main())
