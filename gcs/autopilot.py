@@ -1,8 +1,10 @@
 """Autopilot profiles: what the GCS does differently for each autopilot, as that autopilot documents it.
 
-The GCS learns what it talks to from HEARTBEAT.autopilot (and AUTOPILOT_VERSION) and follows
-that autopilot's documented behaviour; the project's simulator presents as ArduPlane and gets
-the ArduPilot profile like any ArduPlane. No case is keyed on "is it ours".
+The GCS learns what it talks to from HEARTBEAT.autopilot, which chooses the profile here, and
+from AUTOPILOT_VERSION, asked for at discovery (:mod:`gcs.autopilot_version`: the firmware
+version it says, and the capability bits it checks against what the GCS does); it follows that
+autopilot's documented behaviour. The project's simulator presents as ArduPlane and gets the
+ArduPilot profile like any ArduPlane. No case is keyed on "is it ours".
 
 :data:`ARDUPILOT_PLANE` (ArduPilot's Plane: ``ArduPlane/mode.h``, ``GCS_Mavlink.cpp``,
 ``libraries/GCS_MAVLink/MissionItemProtocol*.cpp``):

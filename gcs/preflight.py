@@ -14,9 +14,14 @@ MAV_CMD_MISSION_START; ready when it circles at the altitude:
   commander) -- refused while its pre-arm checks fail ("Preflight Fail: ..."), so it is retried
   until it is taken, as the arm command is on ArduPilot.
 
+First it says what each vehicle is: its autopilot's profile and firmware version from
+AUTOPILOT_VERSION ("UAV1: ArduPlane 4.7.0-dev"; asked for at discovery, waited for a few seconds
+at most: a vehicle that never answers is flown on its HEARTBEAT), with any capability the GCS
+needs that it does not announce (:mod:`gcs.autopilot_version`).
+
 :func:`next_step` is the decision, pure; :func:`prepare` performs it on a
 :class:`gcs.vehicle_client.GcsClient`, saying each step, and raises :class:`PreflightError` with
-one line when a vehicle refuses a step or does not get there in time.
+one line when a vehicle refuses a step (or does not answer it) or does not get there in time.
 """
 
 from __future__ import annotations
@@ -30,9 +35,10 @@ from typing import Callable
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs import mission_items as mi
+from gcs.autopilot_version import REQUEST_WAIT_S, capability_notes, describe
 from gcs.vehicle_telemetry import VehicleTelemetry
 
-__all__ = ["Step", "PreflightError", "Target", "next_step", "prepare"]
+__all__ = ["Step", "PreflightError", "Target", "next_step", "prepare", "identify"]
 
 AIRBORNE_FRACTION = 0.8  # of the target altitude: high enough to start the strike from
 ARM_RETRY_S = 1.0  # wall, between arm (or arming start) attempts while the pre-arm checks fail
@@ -79,11 +85,23 @@ class _Progress:
     took_off: bool = False
     uploaded: bool = False
     said: set = field(default_factory=set)  # steps already said
+    last_refusal: int | None = None  # the MAV_RESULT of the last arming attempt not taken
+
+
+async def identify(client, target: Target, say: Callable[[str], None], *,
+                   timeout_s: float = REQUEST_WAIT_S) -> None:
+    """Say what the vehicle is ("UAV1: ArduPlane 4.7.0-dev") and what of the GCS's needs it does
+    not announce; waits for its AUTOPILOT_VERSION up to ``timeout_s`` (wall), never fails."""
+    version = await client.autopilot_version(target.sysid, timeout_s=timeout_s)
+    profile = client.state(target.sysid).profile
+    notes = [] if version is None else capability_notes(profile, version)
+    say(f"UAV{target.vehicle_id}: {describe(profile, version)}" + "".join(f"; {n}" for n in notes))
 
 
 async def prepare(client, target: Target, *, origin, loiter_radius_m: float, timeout_s: float,
                   say: Callable[[str], None], clock: Callable[[], float] = time.monotonic) -> bool:
     """Take one vehicle through the pre-flight; True if it had to take off."""
+    await identify(client, target, say)
     deadline = clock() + timeout_s
     p = _Progress()
     while True:
@@ -94,12 +112,14 @@ async def prepare(client, target: Target, *, origin, loiter_radius_m: float, tim
                     f"{client.state(target.sysid).position.relative_alt_m:.0f} m")
             return p.took_off
         if clock() > deadline:
-            raise PreflightError(f"UAV{target.vehicle_id}: not ready after {timeout_s:.0f} s (step: {step.value})")
+            refused = "" if p.last_refusal is None else f", last answer {_result_name(p.last_refusal)}"
+            raise PreflightError(f"UAV{target.vehicle_id}: not ready after {timeout_s:.0f} s "
+                                 f"(step: {step.value}{refused})")
         if step not in p.said and step in (Step.WAIT_FIX, Step.CLIMB):
             p.said.add(step)
             say(f"UAV{target.vehicle_id}: {step.value}")
         if step == Step.ARM:
-            if not await _taken(await client.arm(target.sysid, check=False), target, p, say):
+            if not await _taken(await _answered(client.arm(target.sysid, check=False), target, "arm"), target, p, say):
                 continue
             say(f"UAV{target.vehicle_id} armed")
         elif step == Step.TAKE_OFF:
@@ -111,7 +131,7 @@ async def prepare(client, target: Target, *, origin, loiter_radius_m: float, tim
                 if not await _taken(result, target, p, say):
                     continue
             elif result != mavlink.MAV_RESULT_ACCEPTED:
-                raise PreflightError(f"UAV{target.vehicle_id}: MAV_CMD_MISSION_START refused (result {result})")
+                raise PreflightError(f"UAV{target.vehicle_id}: MAV_CMD_MISSION_START refused ({_result_name(result)})")
             p.took_off = True
             say(f"UAV{target.vehicle_id} taking off to {target.altitude_rel_m:.0f} m")
         await asyncio.sleep(POLL_S)
@@ -121,6 +141,7 @@ async def _taken(result: int, target: Target, p: _Progress, say) -> bool:
     """An arming command's answer: True if taken; otherwise said once, and a pause before the next try."""
     if result == mavlink.MAV_RESULT_ACCEPTED:
         return True
+    p.last_refusal = result
     if Step.ARM not in p.said:
         p.said.add(Step.ARM)
         say(f"UAV{target.vehicle_id}: waiting for its pre-arm checks to pass")
@@ -128,11 +149,21 @@ async def _taken(result: int, target: Target, p: _Progress, say) -> bool:
     return False
 
 
-async def _start(client, target: Target) -> int:
+def _result_name(result: int | None) -> str:
+    entry = mavlink.enums["MAV_RESULT"].get(result)
+    return entry.name if entry is not None else f"result {result}"
+
+
+async def _answered(command, target: Target, what: str) -> int:
+    """The MAV_RESULT of an awaited command; PreflightError (one line) if it is not answered."""
     try:
-        return await client.start_mission(target.sysid, check=False)
+        return await command
     except Exception as exc:
-        raise PreflightError(f"UAV{target.vehicle_id}: MAV_CMD_MISSION_START not answered ({exc})") from None
+        raise PreflightError(f"UAV{target.vehicle_id}: {what} not answered ({exc})") from None
+
+
+async def _start(client, target: Target) -> int:
+    return await _answered(client.start_mission(target.sysid, check=False), target, "MAV_CMD_MISSION_START")
 
 
 async def _upload_takeoff(client, target: Target, *, origin, loiter_radius_m: float) -> None:

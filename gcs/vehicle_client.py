@@ -14,6 +14,8 @@ per-vehicle coroutines addressed by system id:
 - parameters (:mod:`gcs.params`): ``param_set`` / ``param_get`` / ``param_request_list``, values
   in the encoding of the vehicle's autopilot; the limit parameters its profile names are read
   when a vehicle is discovered or comes back (``fetch_limits``);
+- what the autopilot is (:mod:`gcs.autopilot_version`): AUTOPILOT_VERSION asked for then too,
+  kept in ``versions``; ``autopilot_version(sysid)`` waits for it, bounded (None: no answer);
 - telemetry events (:mod:`gcs.telemetry_events`) through ``subscribe()`` (an async iterator
   with its own queue) or ``add_listener(callback)``, and ``state(sysid)`` snapshots
   (:class:`gcs.vehicle_telemetry.VehicleTelemetry`).
@@ -38,7 +40,8 @@ from typing import Callable, Iterable, Mapping, Sequence
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.autopilot import FlightMode
-from gcs.commands import COMMAND_MESSAGES, COMMAND_TIMEOUT_S, CommandExchange, command_params
+from gcs.autopilot_version import REQUEST_WAIT_S, AutopilotVersion
+from gcs.commands import COMMAND_MESSAGES, COMMAND_TIMEOUT_S, CommandError, CommandExchange, command_params
 from gcs.event_streams import EventHub, EventStream
 from gcs.exchanges import ExchangeRunner
 from gcs.links import GCS_COMPONENT_ID, GCS_SYSTEM_ID, MavlinkLink
@@ -88,6 +91,8 @@ class GcsClient:
                                         own_component=component_id, retries=mission_retries, clock=clock)
         self._cmd_locks: dict[tuple[int, int], asyncio.Lock] = {}
         self.missing_params: dict[int, set[str]] = {}  # parameters a vehicle did not answer for (asked once)
+        self.versions: dict[int, AutopilotVersion] = {}  # each vehicle's AUTOPILOT_VERSION, once it answered
+        self._version_tasks: dict[int, asyncio.Task] = {}
         self._poll_task: asyncio.Task | None = None
         self._remove_handler: Callable | None = None
 
@@ -157,10 +162,13 @@ class GcsClient:
                     task = asyncio.get_running_loop().create_task(self._fetch_limits(ev.sysid))
                     self._tasks.add(task)
                     task.add_done_callback(self._tasks.discard)
+                    self._ask_version(ev.sysid)
         self.events.publish(events)
 
     def _on_message(self, msg, now: float) -> None:
         self.exchanges.dispatch(msg)  # first: an exchange's answer is what the vehicle waits for
+        if msg.get_type() == "AUTOPILOT_VERSION":
+            self._keep_version(msg)
         events = self.telemetry.update(msg, now)
         if events:
             self._emit(events)
@@ -192,6 +200,53 @@ class GcsClient:
             if self.clock() >= deadline:
                 raise TimeoutError(f"vehicles {sysids} not all seen within {timeout_s} s (have {have})")
             await asyncio.sleep(0.02)
+
+    # ------------------------------------------------------------------ what the autopilot is
+
+    def _keep_version(self, msg) -> None:
+        sysid = msg.get_srcSystem()
+        if sysid in self.telemetry and msg.get_srcComponent() == self.state(sysid).component_id:
+            self.versions[sysid] = AutopilotVersion.from_message(msg)
+
+    def _ask_version(self, sysid: int) -> asyncio.Task:
+        task = self._version_tasks.get(sysid)
+        if task is None or task.done():
+            task = asyncio.get_running_loop().create_task(self._request_version(sysid))
+            self._version_tasks[sysid] = task
+            self._tasks.add(task)
+            task.add_done_callback(self._tasks.discard)
+        return task
+
+    async def _request_version(self, sysid: int) -> bool:
+        """MAV_CMD_REQUEST_MESSAGE(AUTOPILOT_VERSION), or where that is not supported
+        MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES(1); the message itself answers either. True
+        once a request was taken (the message follows its ACK)."""
+        answer = frozenset({"AUTOPILOT_VERSION"})
+        for command, param1 in ((mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
+                                (mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1)):
+            try:
+                result = await self.command_long(sysid, command, param1, check=False, effect=lambda m: True,
+                                                 effect_messages=answer)
+            except (CommandError, VehicleNotFound):
+                log.info("system %s: AUTOPILOT_VERSION not answered", sysid)
+                return False
+            if result == mavlink.MAV_RESULT_ACCEPTED or sysid in self.versions:
+                return True
+        return False
+
+    async def autopilot_version(self, sysid: int, *, timeout_s: float = REQUEST_WAIT_S) -> AutopilotVersion | None:
+        """The vehicle's AUTOPILOT_VERSION: asked for if it was not, waited for up to ``timeout_s``
+        (wall); None if it did not answer by then."""
+        end = time.monotonic() + timeout_s
+        if sysid not in self.versions:
+            task = self._ask_version(sysid)
+            try:
+                taken = await asyncio.wait_for(asyncio.shield(task), timeout_s)
+            except (asyncio.TimeoutError, TimeoutError):
+                taken = False
+            while taken and sysid not in self.versions and time.monotonic() < end:  # it follows the ACK
+                await asyncio.sleep(0.02)
+        return self.versions.get(sysid)
 
     async def _fetch_limits(self, sysid: int) -> None:
         try:
