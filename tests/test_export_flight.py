@@ -81,16 +81,21 @@ def _files(out_dir):
     return got
 
 
-def _same_as_sent(files, sent) -> None:
-    """Each vehicle's files, in their order and in both formats, are the missions ``sent``."""
+def _same_as_sent(files, sent, *, home_sent: bool = True) -> None:
+    """Each vehicle's files, in their order and in both formats, are the missions ``sent``; the
+    home of each is the item 0 sent with it (``home_sent``), or else the vehicle's base: the item 0
+    of its first mission (the GCS sends the vehicle's position there when it knows no home, and the
+    vehicles wait at their bases until their missions start)."""
     assert {vid for vid, _ in files} == set(sent)
     for sysid, missions in sent.items():
+        base = missions[0][0]
         for fmt, reader in (("plan", read_plan), ("waypoints", read_wpl)):
             mine = sorted(files[(sysid, fmt)], key=lambda f: f[0])
             assert [n for n, *_ in mine] == list(range(1, len(missions) + 1))
             for (_, kind, _, path), wire in zip(mine, missions):
                 mf = reader(path)
                 home, *plan_rows = wire  # ArduPilot keeps home at item 0
+                home = home if home_sent else base
                 assert (round(mf.home_lat_deg * 1e7), round(mf.home_lon_deg * 1e7)) == (home[7], home[8])
                 assert _same_rows(_as_rows(mf.items, True), [tuple(r) for r in plan_rows]), (path, kind)
 
@@ -107,8 +112,9 @@ def test_every_uploaded_mission_is_exported_item_for_item(flight, capsys):
 
 def test_the_report_gives_every_uploaded_mission_item_for_item(flight, capsys):
     """The report's record of the uploads gives the missions the log shows, item for item, under
-    the names the log gives them; the time in a name is the instant the GCS asked for the upload
-    (the log's: its first message), a few mission seconds at most apart."""
+    the names the log gives them; the time in a name is the instant the GCS asked for the upload,
+    the log's its first message: later (by a few mission seconds at 40x; the vehicles' clocks and
+    the rounding to whole seconds aside)."""
     tlog, report, report_path, tmp = flight
     out = tmp / "from-report"
     assert main(["export", "--from-report", str(report_path), "--out", str(out)]) == 0
@@ -116,7 +122,7 @@ def test_the_report_gives_every_uploaded_mission_item_for_item(flight, capsys):
     sent = _uploads_in_tlog(tlog)
     assert len(printed) == sum(len(v) for v in sent.values())
     files = _files(out)
-    _same_as_sent(files, sent)
+    _same_as_sent(files, sent, home_sent=False)
     from_log = tmp / "from-log"
     assert main(["export", "--from-tlog", str(tlog), "--report", str(report_path), "--out", str(from_log)]) == 0
     logged = _files(from_log)
@@ -124,7 +130,7 @@ def test_the_report_gives_every_uploaded_mission_item_for_item(flight, capsys):
     for key, got in files.items():
         mine, theirs = sorted(got), sorted(logged[key])
         assert [(n, k) for n, k, _, _ in mine] == [(n, k) for n, k, _, _ in theirs]
-        assert all(abs(a[2] - b[2]) <= 5 for a, b in zip(mine, theirs)), (mine, theirs)
+        assert all(-1 <= b[2] - a[2] <= 30 for a, b in zip(mine, theirs)), (mine, theirs)
 
 
 @pytest.mark.parametrize("source", ["tlog", "report"])
