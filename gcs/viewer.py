@@ -271,23 +271,24 @@ class MissionViewer:
         self._mail.log_event(float(t_s), str(text))
 
     def set_coordination_plot(self, curves: Mapping[int, tuple[Any, Any]], *,
-                              window_s: Sequence[tuple[float, float]] = (), eta_s: float | None = None,
+                              window_s: Sequence[tuple[float, float]] = (), arrival_t_s: float | None = None,
                               arrivals_s: Mapping[int, float] | None = None,
                               vehicle_windows_s: Mapping[int, tuple[float, float]] | None = None) -> None:
         """Plot each vehicle's coordination function {id: (theta_s (N,), cost (N,))};
         NaN costs separate the intervals of its arrival set.  window_s: the team window
-        intervals; eta_s: the chosen team ETA; tight / loose sequencing: ``arrivals_s`` each
-        vehicle's own arrival, ``vehicle_windows_s`` each vehicle's window (Fig. 3.5)."""
+        intervals; arrival_t_s: the team's arrival time (mission time); tight / loose
+        sequencing: ``arrivals_s`` each vehicle's own arrival, ``vehicle_windows_s`` each
+        vehicle's window (Fig. 3.5)."""
         curves_c = {int(k): (np.array(v[0], dtype=float), np.array(v[1], dtype=float)) for k, v in curves.items()}
         win = [(float(a), float(b)) for a, b in window_s]
         extra = dict(arrivals_s=dict(arrivals_s or {}), vehicle_windows_s=dict(vehicle_windows_s or {}))
         # Validate now (the caller's thread); colours are attached on the viewer thread.
-        plot_data.coordination_plot_data(curves_c, window_s=win, eta_s=eta_s, **extra)
+        plot_data.coordination_plot_data(curves_c, window_s=win, arrival_t_s=arrival_t_s, **extra)
 
         def draw() -> None:
             colours = {v: self._vehicles.colour(v) for v in curves_c}
             self._panel.draw_chart("coordination", plot_data.coordination_plot_data(
-                curves_c, window_s=win, eta_s=eta_s, colours=colours, **extra))
+                curves_c, window_s=win, arrival_t_s=arrival_t_s, colours=colours, **extra))
         self._mail.submit(draw)
 
     def set_surveillance_plot(self, alphas, team_costs: Mapping[str, Any], *, alpha: float | None = None) -> None:

@@ -7,7 +7,7 @@ nothing of the GCS.  What each record becomes:
 - :class:`~gcs.listeners.PlanMade`: every team member's planned path, the way each vehicle
   dropped from the team takes to the border region, each vehicle's candidate paths (one per
   velocity band, thesis Section 3.3.2) and the coordination-function chart (eqs.
-  3.15-3.19) in mission time with the team window and the ETA;
+  3.15-3.19) in mission time with the team window and the arrival time ("arrives at t");
 - :class:`~gcs.listeners.SurveyPlanMade`: the chosen team's lanes (Chapter 4), no strike
   paths, the team cost (eq. 4.1) versus alpha for the whole team and the healthy one with a
   marker at the scenario's alpha, the camera over the border region; from then on the panel
@@ -160,7 +160,7 @@ class ViewerFeed:
                               kind="candidate")
         self._chart("coordination", lambda: self.viewer.set_coordination_plot(
             coordination_curves(plan), window_s=[(plan.t_s + a, plan.t_s + b) for a, b in plan.team_windows_s],
-            eta_s=plan.arrival_t_s, **sequence_marks(plan)))
+            arrival_t_s=plan.arrival_t_s, **sequence_marks(plan)))
 
     def _threat(self, news: ThreatFound) -> None:
         g = news.graph

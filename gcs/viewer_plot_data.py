@@ -1,8 +1,9 @@
 """Plot data for the mission viewer's two charts, as plain numpy (no viser import).
 
 - the coordination functions (thesis eqs. 3.15-3.19): each vehicle's cost versus arrival
-  time theta over its arrival set, the team window and the chosen ETA; for tight and loose
-  sequencing (Section 3.1, Fig. 3.5) a vertical line at each vehicle's own arrival and, for
+  time theta over its arrival set, the team window and the arrival time chosen (a mission
+  time, "arrives at t"; the ETA is the duration to it); for tight and loose sequencing
+  (Section 3.1, Fig. 3.5) a vertical line at each vehicle's own arrival and, for
   loose sequencing, each vehicle's arrival window, in the vehicle's colour;
 - the surveillance team cost versus alpha (eq. 4.1 for each candidate team, alpha of eq. 4.2),
   with a vertical marker at the scenario's alpha.
@@ -26,7 +27,7 @@ __all__ = ["split_intervals", "PlotData", "coordination_plot_data", "surveillanc
 
 _TEAM_COLOURS = ((31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189), (255, 127, 14))
 _WINDOW_CSS = "rgba(60,140,60,0.9)"
-_ETA_CSS = "rgb(20,20,20)"
+_ARRIVAL_CSS = "rgb(20,20,20)"
 _ALPHA_CSS = "rgb(20,20,20)"
 WINDOW_TICK = 0.08  # a team window's end ticks rise this fraction of the y range from the bottom
 WINDOW_BASE = 0.015  # ... and its bar runs this far above the bottom
@@ -142,11 +143,11 @@ def _checked_windows(window_s) -> list[tuple[float, float]]:
     return out
 
 
-def _shared_x(pieces, windows, eta_s: float | None, marks_s=()) -> np.ndarray:
-    """The union of every interval's samples, the window edges and the ETA.  Vertical strokes
-    need two samples at (almost) the same time: each window's left edge a is followed by
-    a + eps, its right edge b by b + eps, and the ETA by ETA + eps."""
-    lines = ([eta_s] if eta_s is not None else []) + [float(m) for m in marks_s]
+def _shared_x(pieces, windows, arrival_t_s: float | None, marks_s=()) -> np.ndarray:
+    """The union of every interval's samples, the window edges and the arrival time.  Vertical
+    strokes need two samples at (almost) the same time: each window's left edge a is followed by
+    a + eps, its right edge b by b + eps, and the arrival time t by t + eps."""
+    lines = ([arrival_t_s] if arrival_t_s is not None else []) + [float(m) for m in marks_s]
     marks = [np.array([a, b]) for a, b in windows] + [np.array(lines, dtype=float)]
     x = np.unique(np.concatenate([t for _, _, t, _ in pieces] + marks))
     eps = max(float(x[-1] - x[0]) if len(x) > 1 else 1.0, 1.0) * 1e-7
@@ -164,9 +165,10 @@ def _window_bracket(x: np.ndarray, a: float, b: float, y_lo: float, y_hi: float)
     return y
 
 
-def _eta_line(x: np.ndarray, eta_s: float, y_lo: float, y_hi: float) -> np.ndarray:
+def _vline(x: np.ndarray, at: float, y_lo: float, y_hi: float) -> np.ndarray:
+    """A vertical line at x = ``at`` (its two samples, from :func:`_shared_x`)."""
     y = np.full(len(x), np.nan)
-    i0 = int(np.searchsorted(x, eta_s))
+    i0 = int(np.searchsorted(x, at))
     y[i0] = y_lo
     y[i0 + 1] = y_hi
     return y
@@ -176,7 +178,7 @@ def coordination_plot_data(
     curves: Mapping[int, tuple[np.ndarray, np.ndarray]],
     *,
     window_s: Sequence[tuple[float, float]] = (),
-    eta_s: float | None = None,
+    arrival_t_s: float | None = None,
     colours: Mapping[int, Sequence[int]] | None = None,
     arrivals_s: Mapping[int, float] | None = None,
     vehicle_windows_s: Mapping[int, tuple[float, float]] | None = None,
@@ -185,10 +187,11 @@ def coordination_plot_data(
 
     One series per interval of each vehicle's arrival set (labelled "UAV i", further
     intervals "UAV i (2)", ...), one low bracket per team window (a short tick at both edges,
-    a bar along the bottom of the chart between them), and a vertical line at the chosen ETA.
+    a bar along the bottom of the chart between them), and a vertical line at the arrival time
+    chosen, ``arrival_t_s`` (mission time, labelled "arrives at t = ... s").
     All series share one x column: the union of every curve's samples, the window edges
-    and the ETA; each series is NaN outside its own interval only.  ``arrivals_s`` (tight and
-    loose sequencing): a vertical line at each vehicle's own arrival T_i instead of one ETA
+    and the arrival time; each series is NaN outside its own interval only.  ``arrivals_s`` (tight
+    and loose sequencing): a vertical line at each vehicle's own arrival T_i instead of the team's
     line; ``vehicle_windows_s``: each vehicle's window [T_S + Delta_i, T_S + Delta_i + tau_i]
     as a bracket in its colour (loose sequencing, the shaded regions of Fig. 3.5).
     """
@@ -196,10 +199,10 @@ def coordination_plot_data(
         raise ValueError("coordination plot: expected at least one vehicle curve")
     pieces = _intervals(curves, colours or {})
     windows = _checked_windows(window_s)
-    if eta_s is not None:
-        if not math.isfinite(float(eta_s)):
-            raise ValueError(f"eta_s: expected a finite time, got {eta_s}")
-        eta_s = float(eta_s)
+    if arrival_t_s is not None:
+        if not math.isfinite(float(arrival_t_s)):
+            raise ValueError(f"arrival_t_s: expected a finite time, got {arrival_t_s}")
+        arrival_t_s = float(arrival_t_s)
     if not pieces:
         raise ValueError("coordination plot: every curve is empty (all costs NaN)")
     arrivals = {int(k): float(v) for k, v in (arrivals_s or {}).items()}
@@ -209,7 +212,7 @@ def coordination_plot_data(
         [vehicle_windows_s[k] for k in sorted(vehicle_windows_s or {})])))
     yall = np.concatenate([c for _, _, _, c in pieces])
     y_lo, y_hi = _padded(float(yall.min()), float(yall.max()))
-    x = _shared_x(pieces, windows + list(own.values()), None if arrivals else eta_s, arrivals.values())
+    x = _shared_x(pieces, windows + list(own.values()), None if arrivals else arrival_t_s, arrivals.values())
     series = []
     for label, col, t, c in pieces:
         y = np.full(len(x), np.nan)
@@ -222,9 +225,10 @@ def coordination_plot_data(
     for vid, (a, b) in own.items():
         series.append(_Series(f"UAV {vid} window", vcol(vid), _window_bracket(x, a, b, y_lo, y_hi), width=5.0))
     for vid, t in sorted(arrivals.items()):
-        series.append(_Series(f"UAV {vid} T_i {t:.1f} s", vcol(vid), _eta_line(x, t, y_lo, y_hi), width=1.5))
-    if eta_s is not None and not arrivals:
-        series.append(_Series(f"ETA {eta_s:.1f} s", _ETA_CSS, _eta_line(x, eta_s, y_lo, y_hi)))
+        series.append(_Series(f"UAV {vid} T_i {t:.1f} s", vcol(vid), _vline(x, t, y_lo, y_hi), width=1.5))
+    if arrival_t_s is not None and not arrivals:
+        series.append(_Series(f"arrives at t = {arrival_t_s:.1f} s", _ARRIVAL_CSS,
+                              _vline(x, arrival_t_s, y_lo, y_hi)))
     data = _plot_data(x, series, (y_lo, y_hi))
     if arrivals:  # a sequence: the x axis around the arrivals and windows (the part Fig. 3.5 shows)
         marks = list(arrivals.values()) + [t for w in own.values() for t in w]
@@ -271,6 +275,6 @@ def surveillance_plot_data(alphas, team_costs: Mapping[str, Sequence[float]], *,
     yall = np.concatenate([s.y for s in series])
     y_range = _padded(float(yall.min()), float(yall.max()))
     if alpha is not None:
-        series.append(_Series(f"alpha {alpha:g} (scenario)", _ALPHA_CSS, _eta_line(x, float(alpha), *y_range),
+        series.append(_Series(f"alpha {alpha:g} (scenario)", _ALPHA_CSS, _vline(x, float(alpha), *y_range),
                               width=1.5))
     return _plot_data(x, series, y_range)

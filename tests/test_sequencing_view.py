@@ -28,8 +28,8 @@ def _drawn(data, label):
 def test_each_vehicle_has_its_arrival_line_and_window(name, taus):
     plan = _plan(name)
     marks = sequence_marks(plan)
-    data = plot_data.coordination_plot_data(coordination_curves(plan), eta_s=plan.arrival_t_s, **marks)
-    assert not any(lab.startswith("ETA") for lab in data.labels)  # one line per vehicle instead
+    data = plot_data.coordination_plot_data(coordination_curves(plan), arrival_t_s=plan.arrival_t_s, **marks)
+    assert not any(lab.startswith("arrives at t") for lab in data.labels)  # one line per vehicle instead
     for a in plan.assignments:
         t = plan.arrival_t_s + a.offset_s
         label = next(lab for lab in data.labels if lab.startswith(f"UAV {a.id} T_i"))
@@ -52,5 +52,5 @@ def test_each_vehicle_has_its_arrival_line_and_window(name, taus):
 def test_a_simultaneous_plan_keeps_one_eta_line():
     plan = _plan("thesis")
     assert sequence_marks(plan) == {}
-    data = plot_data.coordination_plot_data(coordination_curves(plan), eta_s=plan.arrival_t_s)
-    assert sum(lab.startswith("ETA") for lab in data.labels) == 1
+    data = plot_data.coordination_plot_data(coordination_curves(plan), arrival_t_s=plan.arrival_t_s)
+    assert sum(lab.startswith("arrives at t") for lab in data.labels) == 1

@@ -86,7 +86,7 @@ def _feed(viewer: MissionViewer) -> None:
     c1 = 0.5 + ((th - 450.0) / 200.0) ** 2
     c1[(th > 423.5) & (th < 483.4)] = np.nan
     viewer.set_coordination_plot({1: (th, c1), 2: (th, 0.8 + ((th - 400.0) / 300.0) ** 2), 3: (th, 0.6 + 0 * th)},
-                                 window_s=[(290.4, 423.5), (483.4, 507.1)], eta_s=507.1)
+                                 window_s=[(290.4, 423.5), (483.4, 507.1)], arrival_t_s=507.1)
     alphas = np.round(np.arange(0.1, 1.0, 0.1), 1)
     viewer.set_surveillance_plot(alphas, {"all": 20.0 + 5.0 * alphas, "healthy": 18.0 + 9.0 * alphas})
     assert viewer.flush(10.0)

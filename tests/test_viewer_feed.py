@@ -89,10 +89,10 @@ def test_feed_draws_a_replan_with_its_dropped_vehicle_and_coordination_chart():
         assert chart is not None
         x = chart.columns[0]
         assert chart.labels.count("team window") == len(plan.team_windows_s)
-        eta = chart.columns[1 + chart.labels.index(f"ETA {plan.arrival_t_s:.1f} s")]
+        eta = chart.columns[1 + chart.labels.index(f"arrives at t = {plan.arrival_t_s:.1f} s")]
         assert x[np.flatnonzero(np.isfinite(eta))[0]] == pytest.approx(plan.arrival_t_s)  # mission time
         for vid in plan.team:
-            # the curve through the ETA is the vehicle's planned cost there (eq. 3.19 picks it)
+            # the curve through the arrival time is the vehicle's planned cost there (eq. 3.19 picks it)
             at = [chart.columns[1 + i][np.searchsorted(x, plan.arrival_t_s)]
                   for i, lab in enumerate(chart.labels) if lab.split(" (")[0] == f"UAV {vid}"]
             finite = [c for c in at if np.isfinite(c)]

@@ -122,7 +122,7 @@ def test_split_intervals_follows_nan_gaps():
     cc = np.concatenate([np.linspace(1.0, 2.0, 5), [np.nan], np.full(4, 0.7), [np.nan]])
     runs = plot_data.split_intervals(th, cc)
     assert len(runs) == 2 and len(runs[0][0]) == 5 and list(runs[1][0]) == [483.4]
-    pdata = plot_data.coordination_plot_data({1: (th, cc)}, window_s=[(290.4, 423.5)], eta_s=400.0)
+    pdata = plot_data.coordination_plot_data({1: (th, cc)}, window_s=[(290.4, 423.5)], arrival_t_s=400.0)
     assert pdata.labels[:2] == ("UAV 1", "UAV 1 (2)")
     assert pdata.points[:2] == (False, True)  # the one-point interval is drawn as a dot
     assert len(pdata.points) == len(pdata.labels) == len(pdata.columns) - 1
@@ -135,8 +135,8 @@ def test_coordination_plot_series_are_contiguous_and_exact():
     c2 = 0.3 + 0 * th[:50]
     window = [(110.0, 139.0), (160.0, 149.0 + 0.5)]  # second is invalid (a > b)
     with pytest.raises(ValueError, match="window"):
-        plot_data.coordination_plot_data({1: (th, c1), 2: (th[:50], c2)}, window_s=window, eta_s=139.0)
-    pdata = plot_data.coordination_plot_data({1: (th, c1), 2: (th[:50], c2)}, window_s=[(110.0, 139.0)], eta_s=125.5)
+        plot_data.coordination_plot_data({1: (th, c1), 2: (th[:50], c2)}, window_s=window, arrival_t_s=139.0)
+    pdata = plot_data.coordination_plot_data({1: (th, c1), 2: (th[:50], c2)}, window_s=[(110.0, 139.0)], arrival_t_s=125.5)
     x = pdata.columns[0]
     assert np.all(np.diff(x) > 0)
     assert pdata.labels[:3] == ("UAV 1", "UAV 1 (2)", "UAV 2")
@@ -157,7 +157,9 @@ def test_coordination_plot_series_are_contiguous_and_exact():
     tick = lo + plot_data.WINDOW_TICK * (hi - lo)
     assert win[np.searchsorted(x, 110.0)] == tick and win[np.flatnonzero(np.isfinite(win))[-1]] == tick
     assert np.nanmax(win) <= lo + 0.1 * (hi - lo) and np.nanmin(win) < lo + 0.05 * (hi - lo)
-    # ETA marker: exactly two samples, at the ETA, spanning the y range
+    # the arrival time's line: exactly two samples, at the time, spanning the y range, labelled as
+    # the mission time it is ("arrives at t", docs/glossary.md), not as an ETA (a duration)
+    assert pdata.labels[4] == "arrives at t = 125.5 s"
     eta = pdata.columns[5]
     k = np.flatnonzero(np.isfinite(eta))
     assert len(k) == 2 and x[k[0]] == 125.5 and x[k[1]] == pytest.approx(125.5, abs=1e-3)
