@@ -1,8 +1,8 @@
 """The end-of-mission summary the view shows, from the final mission record (plain words).
 
 :func:`mission_summary` turns a :class:`gcs.report.MissionRecord` into a
-:class:`gcs.viewer_records.MissionSummary`: the outcome, the plans made and why, the faults,
-the strike's arrivals and their spread, who was dropped, the surveillance team and when its
+:class:`gcs.viewer_records.MissionSummary`: the outcome, the plans made and why, the faults
+and the repairs, the strike's arrivals and their spread, who was dropped, the surveillance team and when its
 lanes were done.  Pure.
 """
 
@@ -36,6 +36,14 @@ def _faults(record: MissionRecord) -> str | None:
     return "faults: " + "; ".join(parts)
 
 
+def _repairs(record: MissionRecord) -> str | None:
+    if not record.repairs:
+        return None
+    parts = [f"UAV{r['vehicle']} {r['kind']}" + ("" if r["t_s"] is None else f" at t = {r['t_s']:.1f} s")
+             for r in record.repairs]
+    return "repairs: " + "; ".join(parts)
+
+
 def _strike(record: MissionRecord) -> str | None:
     if not record.arrivals:
         return None
@@ -63,5 +71,6 @@ def mission_summary(record: MissionRecord, succeeded: bool) -> MissionSummary:
     headline = "Mission complete" if succeeded else f"Mission failed: {record.outcome or 'no reason given'}"
     if succeeded and record.outcome and record.outcome != "mission complete":
         headline += f" ({record.outcome})"
-    lines = tuple(x for x in (_plans(record), _faults(record), _strike(record), _surveillance(record)) if x)
+    lines = tuple(x for x in (_plans(record), _faults(record), _repairs(record), _strike(record),
+                                      _surveillance(record)) if x)
     return MissionSummary(bool(succeeded), headline, lines)

@@ -81,3 +81,12 @@ def test_a_failed_mission_says_why_and_what_happened():
     s = mission_summary(record, succeeded=False)
     assert not s.succeeded and s.headline == "Mission failed: the strike failed: no vehicle reached the target"
     assert s.lines == ("faults: UAV1 k=0.545 at t = 100.0 s; UAV2 sensor x0.500 at t = 120.0 s",)
+
+
+def test_a_repair_is_summed_up_as_one_not_as_a_fault():
+    record = MissionRecord(scenario=SC.name, method="exact")
+    record.fault(100.0, 1, "actuator", 0.545)
+    record.repair(140.0, 1, "actuator", 1.0)
+    record.finish(True, "mission complete")
+    s = mission_summary(record, succeeded=True)
+    assert s.lines == ("faults: UAV1 k=0.545 at t = 100.0 s", "repairs: UAV1 actuator at t = 140.0 s")
