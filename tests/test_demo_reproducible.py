@@ -1,5 +1,6 @@
 """The demo's numbers do not move: ``demo --lockstep`` (simulated time only) gives the same
-report twice, byte for byte, with the thesis's decisions, and its initial plan is the plan
+report twice, byte for byte, with the thesis's decisions (the strike alone, and with the
+surveillance after it: its plan, coverage and every mission uploaded), and its initial plan is the plan
 ``uavcoord plan`` makes from the scenario (an independent command, from the bases). The live
 demo's initial plan is checked against ``plan`` in tests/test_demo.py (its vehicles wait at their
 starting state until their missions start).
@@ -58,6 +59,30 @@ def test_lockstep_demo_gives_the_same_report_twice(tmp_path):
             said = float(m.group(2))
     last = rep["plans"][-1]
     assert said > last["eta_s"] + last["t_s"] and last["flown_arrival_t_s"] - said < 1.0
+
+
+def test_lockstep_demo_with_surveillance_gives_the_same_report_twice(tmp_path):
+    reports = []
+    for i in range(2):
+        path = tmp_path / f"r{i}.json"
+        r = subprocess.run([sys.executable, "-m", "gcs", "demo", "--lockstep", "--quiet", "--report", str(path)],
+                           capture_output=True, text=True, timeout=240)
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+        reports.append(path.read_bytes())
+    assert reports[0] == reports[1]
+    rep = json.loads(reports[0])
+    sur = rep["surveillance"]
+    assert sur is not None and sur["members"] and sur["coverage"] and sur["coverage"][-1][1] > 0.9
+    assert set(sur["finished_t_s"]) == {str(v) for v in sur["members"]}
+    # its missions as flown, from the report: every vehicle's initial mission first, the lanes last
+    out = tmp_path / "missions"
+    r = subprocess.run([sys.executable, "-m", "gcs", "export", "--from-report", str(tmp_path / "r0.json"),
+                        "--format", "plan", "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    names = sorted(p.name for p in out.iterdir())
+    for vid in sur["members"]:
+        mine = [n for n in names if n.startswith(f"thesis-uav{vid}-")]
+        assert "-01-initial-t0s" in mine[0] and "-survey-" in mine[-1], mine
 
 
 @pytest.mark.parametrize("flag", [["--tlog", "x.tlog"], ["--signing"], ["--gcs-port", "14550"]])
