@@ -127,6 +127,7 @@ class MissionCore:
 
     def handle(self, event, snap: FleetSnapshot, now: float) -> list:
         """A telemetry event of a scenario vehicle (others are ignored), or an action's outcome."""
+        self.team_time(snap)  # the mission time an upload asked for now is recorded at (UploadMissions.t_s)
         if type(event) in self._on_outcome:
             self._on_outcome[type(event)](event, snap, now)
         elif type(event) in self._on_vehicle and getattr(event, "sysid", None) in self.by_sysid:
@@ -135,6 +136,7 @@ class MissionCore:
 
     def poll(self, snap: FleetSnapshot, now: float) -> list:
         if self.finished is None:
+            self.team_time(snap)  # as in handle()
             if self.all_lost_since_s is not None and not self.strike_done:
                 self._check_phase_end(snap)  # the grace for the lost may be over
             self._sample_tracks(snap)
