@@ -9,7 +9,7 @@ console, the viewer feed, a test). Controls for a user (the viewer's buttons, fr
 :mod:`gcs.flight_controls`): :meth:`pause`, :meth:`resume`, :meth:`set_speedup`,
 :meth:`inject_fault`, :meth:`inject_sensor_fault`, :meth:`repair`. A mission is begun, and its
 clock's zero stamped, by :func:`gcs.mission_start.start_mission`; the tasks are a
-:class:`gcs.task_set.TaskSet`.
+:class:`gcs.task_set.TaskSet`; the vehicles are found first by :func:`gcs.fleet_discovery.discover`.
 
 A failure performing an action, or handling an event, is reported in the event log and never
 stops the mission; the mission fails (:class:`MissionFailed`) when the core says so (the initial
@@ -25,9 +25,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
 from gcs import mission_actions as act
+from gcs.fleet_discovery import POSITION_WAIT_S, TELEMETRY_HZ, TELEMETRY_MESSAGES, VehiclesNotFound, discover
 from gcs.fleet_snapshot import FleetClocks, FleetSnapshot
 from gcs.flight_controls import FlightControls
 from gcs.listeners import Listener, MissionEnded
@@ -41,16 +40,12 @@ from gcs.task_set import TaskSet
 from gcs.vehicle_client import GcsClient
 from planner.scenario import Scenario
 
-__all__ = ["ExecutiveConfig", "ExecutiveError", "MissionFailed", "FlightExecutive"]
+__all__ = ["ExecutiveConfig", "ExecutiveError", "MissionFailed", "FlightExecutive",
+           "POSITION_WAIT_S", "TELEMETRY_HZ", "TELEMETRY_MESSAGES"]  # the last three: gcs.fleet_discovery's
 
 log = logging.getLogger(__name__)
 
-POSITION_WAIT_S = 5.0  # wall: the first position of a discovered vehicle
 EVENT_WAIT_S = 0.2  # wall: longest sleep of the main loop
-TELEMETRY_HZ = 10.0  # vehicle time: position, attitude, air data, clock, mission progress
-TELEMETRY_MESSAGES = (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, mavlink.MAVLINK_MSG_ID_ATTITUDE,
-                      mavlink.MAVLINK_MSG_ID_VFR_HUD, mavlink.MAVLINK_MSG_ID_SYSTEM_TIME,
-                      mavlink.MAVLINK_MSG_ID_MISSION_CURRENT)
 
 
 class ExecutiveError(Exception):
@@ -167,35 +162,16 @@ class FlightExecutive(FlightControls):
             remove()
 
     async def _discover(self) -> None:
-        sysids = [m.sysid for m in self.core.members.values()]
-        self._perform(self.core.log(f"waiting for {len(sysids)} vehicles (system ids {sysids})"))
+        """Every vehicle found, its limits read, a position, its telemetry rates (:mod:`gcs.fleet_discovery`)."""
         try:
-            await self.client.wait_for_vehicles(sysids, timeout_s=self.config.discover_timeout_s)
-        except Exception as exc:
-            raise ExecutiveError(f"vehicles not found: {exc}") from None
-        for m in self.core.members.values():  # read limits (PARAM_VALUE) and wait for a position
-            for name in ("AIRSPEED_MIN", "AIRSPEED_MAX"):
-                try:
-                    await self.client.param_get(m.sysid, name)
-                except Exception as exc:
-                    log.info("%s of system %d not read: %s", name, m.sysid, exc)
-            deadline = self.clock() + POSITION_WAIT_S
-            while self.snapshot()[m.id].position_km is None and self.clock() < deadline:
-                await asyncio.sleep(0.05)
-            if self.snapshot()[m.id].position_km is None:
-                raise ExecutiveError(f"vehicle {m.id}: no position from system {m.sysid}")
-        await asyncio.gather(*(self._ask_rates(m.sysid) for m in self.core.members.values()))
+            await discover(self.client, [(m.id, m.sysid) for m in self.core.members.values()],
+                           position_km=lambda vid: self.snapshot()[vid].position_km, clock=self.clock,
+                           say=lambda text: self._perform(self.core.log(text)),
+                           timeout_s=self.config.discover_timeout_s)
+        except VehiclesNotFound as exc:
+            raise ExecutiveError(str(exc)) from None
         if self.config.strike_speedup is not None:
             await self.set_speedup(self.config.strike_speedup)
-
-    async def _ask_rates(self, sysid: int) -> None:
-        """Position, attitude, air data, clock and mission progress at TELEMETRY_HZ of the
-        vehicle's time (SET_MESSAGE_INTERVAL), so that event times are known to 1/TELEMETRY_HZ."""
-        for msg_id in TELEMETRY_MESSAGES:
-            try:
-                await self.client.set_message_interval(sysid, msg_id, 1.0 / TELEMETRY_HZ)
-            except Exception as exc:
-                log.info("message %d interval on %d not set: %s", msg_id, sysid, exc)
 
     async def _resume(self, record: MissionRecord) -> None:
         """Go on with an interrupted run's mission: its clock zeros, the missions the vehicles hold."""

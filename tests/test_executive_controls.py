@@ -3,14 +3,17 @@
 The real executive, a real simulator on loopback UDP (no mission flown): a fault asked for
 through ``inject_fault`` is the vehicle's SIM_ENGINE_MUL when read back, ``repair`` sets it back
 to 1; ``pause`` / ``resume`` go to the run's speed-up control and back to the speed-up in force;
-a task that fails is reported in the mission's event log, and every task is cancelled at the end.
+a task that fails is reported in the mission's event log, and every task is cancelled at the end;
+with no vehicle on the link the run stops at discovery (gcs.fleet_discovery) with an ExecutiveError.
 """
 
 from __future__ import annotations
 
 import asyncio
 
-from gcs.executive import FlightExecutive
+import pytest
+
+from gcs.executive import ExecutiveConfig, ExecutiveError, FlightExecutive, MissionFailed
 from gcs.fleet import sim_configs
 from gcs.links import free_udp_port
 from gcs.vehicle_client import GcsClient
@@ -95,3 +98,22 @@ def test_pause_and_resume_go_to_the_speedup_control_and_a_failed_task_is_logged(
     assert paused is True and after is False
     assert "boom failed: no such thing" in events
     assert cancelled
+
+
+def test_no_vehicle_on_the_link_is_an_executive_error_naming_the_wait():
+    scenario = load_scenario("thesis").with_faults(())
+    port = free_udp_port()
+    said = []
+
+    async def main():
+        async with GcsClient(listen=f"udpin:127.0.0.1:{port}", origin=scenario.origin) as client:
+            ex = FlightExecutive(client, scenario, ExecutiveConfig(discover_timeout_s=1.0),
+                                 listeners=[lambda news: said.append(getattr(news, "text", None))])
+            with pytest.raises(ExecutiveError, match="vehicles not found") as err:
+                await asyncio.wait_for(ex.run(), timeout=30.0)
+            return err.value
+
+    err = asyncio.run(main())
+    assert not isinstance(err, MissionFailed)
+    sysids = [v.sysid for v in scenario.vehicles]
+    assert f"waiting for {len(sysids)} vehicles (system ids {sysids})" in said
