@@ -54,14 +54,19 @@ def skip_behind(waypoints_km: np.ndarray, heading_rad: float | None, v_mps: floa
         return wps
     hd = np.array([np.cos(heading_rad), np.sin(heading_rad)])
     near_km = radii * turn_radius_km(v_mps, turn_rate_dps)
-    keep = 1
-    while keep < len(wps) - 1:
-        d = wps[keep] - wps[0]
-        if float(np.hypot(*d)) < near_km and float(d @ hd) < 0:
-            keep += 1
-            continue
-        break
-    return np.vstack([wps[:1], wps[keep:]])
+    return np.vstack([wps[:1], wps[_first_not_behind(wps, 1, wps[0], hd, near_km):]])
+
+
+def _first_not_behind(wps: np.ndarray, j: int, from_km: np.ndarray, hd: np.ndarray, near_km: float) -> int:
+    """The first index from ``j`` of a vertex of ``wps`` that is not both within ``near_km`` of
+    ``from_km`` and behind it (more than 90 deg off the unit heading ``hd``); the last vertex
+    (the target) at the latest: the rule of :func:`skip_behind` and :func:`join_index`."""
+    while j < len(wps) - 1:
+        d = wps[j] - from_km
+        if not (float(np.hypot(*d)) < near_km and float(d @ hd) < 0):
+            break
+        j += 1
+    return j
 
 
 def join_index(position_km, heading_rad: float | None, waypoints_km: np.ndarray, v_mps: float, *,
@@ -89,13 +94,7 @@ def join_index(position_km, heading_rad: float | None, waypoints_km: np.ndarray,
     if along.any():
         k = int(np.argmin(np.where(along, dist, np.inf)))
         j = k if t[k] <= 0 else k + 1
-    while j < len(wps) - 1:
-        d = wps[j] - p
-        if float(np.hypot(*d)) < near_km and float(d @ hd) < 0:
-            j += 1
-            continue
-        break
-    return min(j, len(wps) - 1)
+    return min(_first_not_behind(wps, j, p, hd, near_km), len(wps) - 1)
 
 
 def _to_segment_km(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
