@@ -192,6 +192,20 @@ def _resend_times(t0, first, cap, give_up):
     return out
 
 
+def _resent_while_silent(transfer, kind: str) -> tuple[list[float], float]:
+    """Poll ``transfer`` at each of its deadlines, the peer silent, until it is done (nothing
+    before a deadline): the instants its first message ``kind`` was re-sent, and the last poll."""
+    got, now = [], transfer.deadline
+    while not transfer.done:
+        assert transfer.poll(transfer.deadline - 1e-6) == []  # nothing before the deadline
+        now = transfer.deadline
+        out = transfer.poll(now)
+        if out:
+            assert [m.get_type() for m in out] == [kind]
+            got.append(now)
+    return got, now
+
+
 def test_upload_count_timeout_and_retries():
     """No request after COUNT: COUNT again after the item timeout (no round trip measured yet),
     backing off to the step timeout; TIMEOUT after RETRIES + 1 step timeouts of silence."""
@@ -200,14 +214,7 @@ def test_upload_count_timeout_and_retries():
     assert [m.get_type() for m in out] == ["MISSION_COUNT"]
     give_up = 10.0 + (RETRIES + 1) * TIMEOUT_S
     expected = _resend_times(10.0, ITEM_TIMEOUT_S, TIMEOUT_S, give_up)
-    got, now = [], 10.0
-    while not up.done:
-        assert up.poll(up.deadline - 1e-6) == []  # nothing before the deadline
-        now = up.deadline
-        out = up.poll(now)
-        if out:
-            assert [m.get_type() for m in out] == ["MISSION_COUNT"]
-            got.append(now)
+    got, now = _resent_while_silent(up, "MISSION_COUNT")
     assert got == pytest.approx(expected) and len(got) >= RETRIES
     assert now == pytest.approx(give_up)
     assert up.result is TransferResult.TIMEOUT
@@ -456,14 +463,7 @@ def test_clear_success_and_timeout():
     assert [m.get_type() for m in c.start(0.0)] == ["MISSION_CLEAR_ALL"]
     give_up = (RETRIES + 1) * TIMEOUT_S
     expected = _resend_times(0.0, ITEM_TIMEOUT_S, TIMEOUT_S, give_up)
-    got, now = [], 0.0
-    while not c.done:
-        assert c.poll(c.deadline - 1e-6) == []  # nothing before the deadline
-        now = c.deadline
-        out = c.poll(now)
-        if out:
-            assert [m.get_type() for m in out] == ["MISSION_CLEAR_ALL"]
-            got.append(now)
+    got, now = _resent_while_silent(c, "MISSION_CLEAR_ALL")
     assert got == pytest.approx(expected) and len(got) >= RETRIES
     assert c.result is TransferResult.TIMEOUT and now == pytest.approx(give_up)
     assert c.error.step is Step.CLEAR and c.total_retries == len(expected)
