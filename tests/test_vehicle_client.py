@@ -283,7 +283,8 @@ def test_ardupilot_home_item_inserted_on_upload_and_stripped_on_download():
                 assert missions_equal(plan, await gcs.download_mission(9), ARDUPILOT_PLANE.same_frame)
                 await gcs.set_current(9, 2)
                 await gcs.start_mission(9)
-                assert ap.commands == [(mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, 3.0, 0.0),
+                assert ap.commands == [(mavlink.MAV_CMD_REQUEST_MESSAGE, 148.0, 0.0),  # AUTOPILOT_VERSION, at discovery
+                                       (mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, 3.0, 0.0),
                                        (mavlink.MAV_CMD_MISSION_START, 0.0, 0.0)]  # 0/0: all ArduPilot takes
             finally:
                 transport.close()
