@@ -19,7 +19,8 @@ A report (:attr:`gcs.report.MissionRecord.uploads`, any run: live, lock-step, wi
 each mission a vehicle took as the GCS sent it, with the mission time it was asked for and the
 vehicle's home (:func:`reported_missions`); its missions are numbered, named and deduplicated as
 the log's are, so both give the same files from one flight (the times may differ by the upload's
-own duration: the log dates an upload by its first message).
+own duration: the log dates an upload by its first message), except that a way home, which the
+log can name only by its shape (``transit`` or ``survey``), is ``egress``.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ class FlownMission:
     upload: Upload
     vehicle_id: int
     index: int  # 1, 2, ... per vehicle, in upload order
-    kind: str  # initial | replan | transit | survey | takeoff | other
+    kind: str  # initial | replan | transit | survey | takeoff | other (from a report also: egress)
     t_s: float | None  # mission time of the upload (None: the vehicle's clock is not known)
 
 
@@ -210,10 +211,11 @@ def flown_missions(log: FlightLog, *, vehicle_ids: Mapping[int, int] | None = No
 
 def reported_missions(uploads: Sequence[Mapping]) -> list[FlownMission]:
     """Each mission of a report's ``uploads`` (:meth:`gcs.report.MissionRecord.uploaded`), in
-    order, numbered and named as :func:`flown_missions` names a log's, at the mission time it was
-    asked for (before the start: 0); one taken again unchanged right after is one mission.
+    order, numbered and named as :func:`flown_missions` names a log's (but a way home, which a log
+    names by its shape, is ``egress``), at the mission time it was asked for (before the start:
+    0); one taken again unchanged right after is one mission.
     ValueError or KeyError for an entry that is not an upload record."""
-    ups, t_of = [], {}
+    ups, t_of, egress = [], {}, set()
     for u in uploads:
         items = tuple(item_of_upload_row(k, row) for k, row in enumerate(u["items"]))
         h = u.get("home")
@@ -221,7 +223,9 @@ def reported_missions(uploads: Sequence[Mapping]) -> list[FlownMission]:
                     None)
         ups.append(up)
         t_of[id(up)] = None if u.get("t_s") is None else max(0.0, float(u["t_s"]))
-    return [FlownMission(u, vid, n, kind, t_of[id(u)])
+        if u.get("purpose") == "egress":
+            egress.add(id(up))
+    return [FlownMission(u, vid, n, "egress" if id(u) in egress else kind, t_of[id(u)])
             for u, vid, n, kind in _numbered(_without_repeats(ups), lambda u: u.sysid)]
 
 

@@ -27,7 +27,8 @@ from gcs.mission_items import read_plan, read_wpl
 from gcs.resume import item_of_row
 from mavwire import MissionItem
 
-NAME = re.compile(r"thesis-uav(\d+)-(\d\d)-(initial|replan|transit|survey|takeoff|other)-t(\d+)s\.(plan|waypoints)$")
+NAME = re.compile(r"thesis(?:-popup)?-uav(\d+)-(\d\d)-(initial|replan|transit|survey|takeoff|egress|other)"
+                  r"-t(\d+)s\.(plan|waypoints)$")
 
 
 @pytest.fixture(scope="module")

@@ -105,3 +105,25 @@ def test_bad_report_inputs_are_one_line_errors(lockstep_run, tmp_path, capsys):
         assert main(["export", *argv, "--out", out]) == 2, argv
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 8 and all(line.startswith("error: ") for line in err), err
+
+
+def test_a_way_home_is_named_egress_at_the_time_it_was_sent(tmp_path, capsys):
+    """thesis-popup: a pop-up radar re-plans the strike at once, and every vehicle is sent home from
+    the target. From the report, each vehicle's last mission is its egress, dated just after its
+    arrival (the instant the GCS asked for it), not at the last re-plan's time."""
+    result = LockstepMission(load_scenario("thesis-popup"), MissionConfig(survey=True, survey_speedup=1000.0),
+                             LockstepOptions(speedup=20.0)).run()
+    assert result.finished and result.record.succeeded, result.record.outcome
+    path = result.record.write(tmp_path / "report.json")
+    report = json.loads(path.read_text())
+    assert main(["export", "--from-report", str(path), "--format", "plan", "--out", str(tmp_path / "o")]) == 0
+    capsys.readouterr()
+    files = _files(tmp_path / "o")
+    assert {vid for vid, _ in files} == {1, 2, 3}
+    assert set(report["egress"]) == {"1", "2", "3"}
+    for (vid, _), got in files.items():
+        kinds = [k for _, k, _, _ in sorted(got)]
+        t_home = sorted(got)[-1][2]
+        assert kinds[-1] == "egress" and kinds.count("egress") == 1 and "replan" in kinds, kinds
+        arrived = report["arrivals"][str(vid)]
+        assert math.floor(arrived) <= t_home <= arrived + 5, (t_home, arrived)
