@@ -162,7 +162,8 @@ class GcsClient:
                     task = asyncio.get_running_loop().create_task(self._fetch_limits(ev.sysid))
                     self._tasks.add(task)
                     task.add_done_callback(self._tasks.discard)
-                    self._ask_version(ev.sysid)
+                    if ev.sysid not in self.versions:  # asked once it answered (a regained link: not again)
+                        self._ask_version(ev.sysid)
         self.events.publish(events)
 
     def _on_message(self, msg, now: float) -> None:
