@@ -94,7 +94,7 @@ async def identify(client, target: Target, say: Callable[[str], None], *,
     not announce; waits for its AUTOPILOT_VERSION up to ``timeout_s`` (wall), never fails."""
     version = await client.autopilot_version(target.sysid, timeout_s=timeout_s)
     profile = client.state(target.sysid).profile
-    notes = [] if version is None else capability_notes(profile, version)
+    notes = [] if version is None else capability_notes(profile, version, signing=client.link.signing)
     say(f"UAV{target.vehicle_id}: {describe(profile, version)}" + "".join(f"; {n}" for n in notes))
 
 
