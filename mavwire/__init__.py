@@ -8,7 +8,9 @@ to and from MISSION_ITEM_INT and the legacy MISSION_ITEM; the global frames); si
 (:class:`mavwire.signing.MessageSigning`: MAVLink 2 signatures checked before any stream
 timestamp is recorded, timestamps from the clock, every rejection counted); threat_report (a pop-up threat as a
 STATUSTEXT of a fixed form: :func:`format_threat_report`, :func:`parse_threat_report`); param_id (a
-parameter's name in ``param_id``: cut at the first NUL, :func:`decode_param_id`, :func:`encode_param_id`).
+parameter's name in ``param_id``: cut at the first NUL, :func:`decode_param_id`, :func:`encode_param_id`);
+faults (:class:`mavwire.faults.FaultKind`, actuator or sensor, and :class:`mavwire.faults.FaultSource`,
+reported or detected: the one fault vocabulary of the GCS and the simulated vehicles).
 """
 
 from mavwire.mission_item import (FRAME_FLOAT_TO_INT, FRAME_INT_TO_FLOAT, GLOBAL_FRAMES, LAT_LIMIT_DEGE7,
