@@ -5,8 +5,10 @@ HEARTBEAT, reads each one's speed limits (AIRSPEED_MIN / AIRSPEED_MAX: the PARAM
 the telemetry store, whose limits the mission adopts, :mod:`gcs.limits`), waits up to
 POSITION_WAIT_S for its first position, and asks for position, attitude, air data, clock and
 mission progress at TELEMETRY_HZ of the vehicle's time (SET_MESSAGE_INTERVAL), so that event
-times are known to 1/TELEMETRY_HZ. A limit or a rate a vehicle does not answer for is logged,
-not fatal; a vehicle not found, or without a position, is :class:`VehiclesNotFound`.
+times are known to 1/TELEMETRY_HZ. It says what each vehicle is (:func:`identify`: "UAV1:
+ArduPlane 4.7.0-dev", from its profile and its AUTOPILOT_VERSION, :mod:`gcs.autopilot_version`).
+A limit, a rate or a version a vehicle does not answer for is logged or said, not fatal; a
+vehicle not found, or without a position, is :class:`VehiclesNotFound`.
 """
 
 from __future__ import annotations
@@ -17,9 +19,11 @@ from typing import Callable, Iterable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from gcs.autopilot_version import REQUEST_WAIT_S, capability_notes, describe
 from gcs.vehicle_client import GcsClient
 
-__all__ = ["POSITION_WAIT_S", "TELEMETRY_HZ", "TELEMETRY_MESSAGES", "VehiclesNotFound", "discover", "ask_rates"]
+__all__ = ["POSITION_WAIT_S", "TELEMETRY_HZ", "TELEMETRY_MESSAGES", "VehiclesNotFound", "discover", "ask_rates",
+           "identify"]
 
 log = logging.getLogger(__name__)
 
@@ -57,7 +61,19 @@ async def discover(client: GcsClient, vehicles: Iterable[tuple[int, int]], *,
             await asyncio.sleep(0.05)
         if position_km(vid) is None:
             raise VehiclesNotFound(f"vehicle {vid}: no position from system {sysid}")
+    await asyncio.gather(*(identify(client, vid, sysid, say) for vid, sysid in vehicles))
     await asyncio.gather(*(ask_rates(client, sysid) for sysid in sysids))
+
+
+async def identify(client: GcsClient, vehicle_id: int, sysid: int, say: Callable[[str], None], *,
+                   timeout_s: float = REQUEST_WAIT_S) -> None:
+    """Say what the vehicle is ("UAV1: ArduPlane 4.7.0-dev") and what of the GCS's needs it does
+    not announce; waits for its AUTOPILOT_VERSION (asked at discovery) up to ``timeout_s``
+    (wall), never fails: a vehicle that does not answer is flown on its HEARTBEAT."""
+    version = await client.autopilot_version(sysid, timeout_s=timeout_s)
+    profile = client.state(sysid).profile
+    notes = [] if version is None else capability_notes(profile, version, signing=client.link.signing)
+    say(f"UAV{vehicle_id}: {describe(profile, version)}" + "".join(f"; {n}" for n in notes))
 
 
 async def ask_rates(client: GcsClient, sysid: int) -> None:

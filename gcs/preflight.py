@@ -14,11 +14,6 @@ MAV_CMD_MISSION_START; ready when it circles at the altitude:
   commander) -- refused while its pre-arm checks fail ("Preflight Fail: ..."), so it is retried
   until it is taken, as the arm command is on ArduPilot.
 
-First it says what each vehicle is: its autopilot's profile and firmware version from
-AUTOPILOT_VERSION ("UAV1: ArduPlane 4.7.0-dev"; asked for at discovery, waited for a few seconds
-at most: a vehicle that never answers is flown on its HEARTBEAT), with any capability the GCS
-needs that it does not announce (:mod:`gcs.autopilot_version`).
-
 :func:`next_step` is the decision, pure; :func:`prepare` performs it on a
 :class:`gcs.vehicle_client.GcsClient`, saying each step, and raises :class:`PreflightError` with
 one line when a vehicle refuses a step (or does not answer it) or does not get there in time.
@@ -35,10 +30,9 @@ from typing import Callable
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs import mission_items as mi
-from gcs.autopilot_version import REQUEST_WAIT_S, capability_notes, describe
 from gcs.vehicle_telemetry import VehicleTelemetry
 
-__all__ = ["Step", "PreflightError", "Target", "next_step", "prepare", "identify"]
+__all__ = ["Step", "PreflightError", "Target", "next_step", "prepare"]
 
 AIRBORNE_FRACTION = 0.8  # of the target altitude: high enough to start the strike from
 ARM_RETRY_S = 1.0  # wall, between arm (or arming start) attempts while the pre-arm checks fail
@@ -88,20 +82,9 @@ class _Progress:
     last_refusal: int | None = None  # the MAV_RESULT of the last arming attempt not taken
 
 
-async def identify(client, target: Target, say: Callable[[str], None], *,
-                   timeout_s: float = REQUEST_WAIT_S) -> None:
-    """Say what the vehicle is ("UAV1: ArduPlane 4.7.0-dev") and what of the GCS's needs it does
-    not announce; waits for its AUTOPILOT_VERSION up to ``timeout_s`` (wall), never fails."""
-    version = await client.autopilot_version(target.sysid, timeout_s=timeout_s)
-    profile = client.state(target.sysid).profile
-    notes = [] if version is None else capability_notes(profile, version, signing=client.link.signing)
-    say(f"UAV{target.vehicle_id}: {describe(profile, version)}" + "".join(f"; {n}" for n in notes))
-
-
 async def prepare(client, target: Target, *, origin, loiter_radius_m: float, timeout_s: float,
                   say: Callable[[str], None], clock: Callable[[], float] = time.monotonic) -> bool:
     """Take one vehicle through the pre-flight; True if it had to take off."""
-    await identify(client, target, say)
     deadline = clock() + timeout_s
     p = _Progress()
     while True:

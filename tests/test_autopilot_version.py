@@ -1,7 +1,7 @@
 """The GCS learns what it flies from AUTOPILOT_VERSION as well as HEARTBEAT, over loopback UDP.
 
 A mavlink_sim vehicle answers MAV_CMD_REQUEST_MESSAGE(148) as ArduPlane: the GCS asks at
-discovery, keeps flight_sw_version and the capability bits, and the pre-flight says
+discovery, keeps flight_sw_version and the capability bits, and discovery says
 "UAV1: ArduPlane 4.7.0-dev" (docs/sim.md: the simulator reports 4.7.0, a development build).
 A vehicle that never answers (a real one set to listen to another GCS: SYSID_MYGCS 254,
 SYSID_ENFORCE 1) is flown on its HEARTBEAT: the wait is bounded and nothing fails. The version
@@ -19,7 +19,7 @@ from pymavlink.dialects.v20 import ardupilotmega as M
 from gcs.autopilot import ARDUPILOT_PLANE, GENERIC, PX4_PLANE
 from gcs.autopilot_version import AutopilotVersion, capability_notes, describe
 from gcs.links import free_udp_port
-from gcs.preflight import Target, identify
+from gcs.fleet_discovery import identify
 from gcs.vehicle_client import GcsClient
 from mavlink_sim.config import VehicleConfig
 from mavlink_sim.simulator import Simulator
@@ -73,7 +73,7 @@ def test_the_gcs_asks_at_discovery_keeps_the_version_and_the_preflight_says_it()
                 assert v.supports(C.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
                 assert not v.supports(C.MAV_PROTOCOL_CAPABILITY_FTP)  # the simulator has no FTP
                 said = []
-                await identify(gcs, Target(1, 1, (0.0, 0.0), 1000.0), said.append)
+                await identify(gcs, 1, 1, said.append)
                 assert said == ["UAV1: ArduPlane 4.7.0-dev"]
     asyncio.run(main())
 
@@ -94,7 +94,7 @@ def test_a_vehicle_that_never_answers_is_flown_on_its_heartbeat_after_a_bounded_
                 await gcs.wait_for_vehicles([1], timeout_s=5.0)  # its telemetry still comes
                 t0 = time.monotonic()
                 said = []
-                await identify(gcs, Target(1, 1, (0.0, 0.0), 1000.0), said.append, timeout_s=1.0)
+                await identify(gcs, 1, 1, said.append, timeout_s=1.0)
                 assert time.monotonic() - t0 < 2.0
                 assert said == ["UAV1: ArduPlane (no AUTOPILOT_VERSION)"] and 1 not in gcs.versions
                 assert sim.counters(1).refused_not_gcs > 0  # it was asked, and did not listen

@@ -91,4 +91,3 @@ def test_arming_refused_until_the_timeout_says_the_last_answer():
 def test_a_vehicle_that_answers_nothing_is_one_line():
     exc, said = asyncio.run(preflight(GcsClient, timeout_s=30.0, listens_to_us=False))
     assert one_line(exc).startswith("UAV1: arm not answered (")
-    assert said[0] == "UAV1: ArduPlane (no AUTOPILOT_VERSION)"
