@@ -11,6 +11,7 @@ pictures as PNG files (:mod:`gcs.sweep_plots`). docs/sweeps.md describes the stu
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from gcs.errors import UsageError
@@ -31,6 +32,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--workers", type=int, default=None,
                         help="LocalCluster worker processes (default: one per core); 0 runs in this process")
     parser.add_argument("--batch", type=int, default=None, help="runs per task (default: chosen for the workers)")
+    parser.add_argument("--timeout", type=float, default=None, metavar="S",
+                        help="a run still running after S seconds is a failure row and the sweep goes on "
+                             "(default 600; 0: no limit)")
     parser.add_argument("--fresh", action="store_true", help="discard the rows an earlier run left in --out")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -50,7 +54,7 @@ def _study(arg: str):
 def run(args) -> int:
     from rich.console import Console
 
-    from gcs.sweep_engine import SweepSettings, run_sweep
+    from gcs.sweep_engine import DEFAULT_TIMEOUT_S, SweepSettings, run_sweep
     from gcs.sweep_results import read_results
     from gcs.sweep_summary import summarize
 
@@ -68,10 +72,13 @@ def run(args) -> int:
         raise UsageError("sweep: --batch: expected at least 1")
     if args.scheduler is not None and args.workers is not None:
         raise UsageError("sweep: --workers is for the LocalCluster; an existing --scheduler keeps its own")
+    if args.timeout is not None and not args.timeout >= 0:
+        raise UsageError(f"sweep: --timeout: expected seconds, 0 or more (0: no limit), got {args.timeout:g}")
     study = _study(args.study)
     path = Path(args.out or f"{study.name}.parquet")
+    timeout_s = DEFAULT_TIMEOUT_S if args.timeout is None else (None if args.timeout in (0, math.inf) else args.timeout)
     settings = SweepSettings(scheduler=args.scheduler, workers=args.workers, batch=args.batch, fresh=args.fresh,
-                             progress=not args.no_progress)
+                             progress=not args.no_progress, timeout_s=timeout_s)
     try:
         outcome = run_sweep(study, path, settings)
     except KeyboardInterrupt:

@@ -6,10 +6,15 @@ Where the tasks run (:class:`SweepSettings`):
   worker process per core, listening on 127.0.0.1 only and closed at the end;
 - ``scheduler="tcp://HOST:8786"``: on an existing Dask cluster, which is used as it is (its
   workers need this package installed; nothing else is sent to them but the study);
+  ``tls://HOST:8786`` with the client's certificates in Dask's configuration (its environment
+  variables ``DASK_DISTRIBUTED__COMM__TLS__...``);
 - ``workers=0``: in this process, one run after another, without Dask.
 
-Each task is :func:`gcs.sweep_tasks.run_batch` of the study (scattered to every worker once)
-and a batch of indices; the rows are the same whichever way they ran. The runs that already
+Each task is :func:`gcs.sweep_tasks.run_batch` of the study (sent with each task: a few kB)
+and a batch of indices; the rows are the same whichever way they ran. A run whose worker
+process died, or that ran longer than ``timeout_s``, is a failure row (:mod:`gcs.sweep_dask`);
+in this process, ``timeout_s`` ends a run with a ``RunTimeout`` row as well (an interval timer:
+the main thread, POSIX), and a crash is the sweep's (run it again: it resumes). The runs that already
 have rows (:class:`gcs.sweep_results.ResultsStore`) are skipped, so a sweep that was interrupted
 continues where it stopped; each finished batch is written before the bar moves.
 """
@@ -18,6 +23,8 @@ from __future__ import annotations
 
 import math
 import os
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,15 +36,17 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, 
                            TimeRemainingColumn)
 
 from gcs.errors import UsageError
+from gcs.sweep_dask import run_on_client
 from gcs.sweep_results import ResultsStore
-from gcs.sweep_tasks import run_batch
+from gcs.sweep_tasks import run_index
 
-__all__ = ["SweepSettings", "SweepOutcome", "run_sweep", "batches", "LOCAL_HOST"]
+__all__ = ["SweepSettings", "SweepOutcome", "run_sweep", "batches", "LOCAL_HOST", "DEFAULT_TIMEOUT_S"]
 
 LOCAL_HOST = "127.0.0.1"
 CONNECT_TIMEOUT_S = 10  # to an existing scheduler
 _TASKS_PER_WORKER = 16  # batches per worker when the size is left to the sweep: even load, little overhead
 _MAX_BATCH = 256
+DEFAULT_TIMEOUT_S = 600.0  # per run: a lock-step mission with its survey takes about 10 s
 
 
 @dataclass(frozen=True)
@@ -47,6 +56,7 @@ class SweepSettings:
     batch: int | None = None  # runs per task (None: chosen from the runs left and the workers)
     fresh: bool = False  # discard earlier results of the same file
     progress: bool = True
+    timeout_s: float | None = DEFAULT_TIMEOUT_S  # a run still running after this long is a failure row; None: never
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,10 +109,12 @@ class _Saver:
         self.bar.update(self.task, advance=len(rows), rate=f"{rate:.1f} runs/s")
 
 
-def _in_process(study, parts, save: _Saver) -> tuple[int, str]:
+def _in_process(study, parts, save: _Saver, timeout_s: float | None) -> tuple[int, str]:
+    can_alarm = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    alarm_s = timeout_s if can_alarm else None
     save.started(0, "in process")
     for batch in parts:
-        save(run_batch(study, batch))
+        save([run_index(study, i, alarm_s=alarm_s) for i in batch])
     return 0, "in process"
 
 
@@ -110,9 +122,20 @@ def _warm_up() -> None:
     import gcs.sweep_kinds  # noqa: F401  (the planner; a mission's modules come with its first run)
 
 
+def _check_scheduler(address: str | None) -> None:
+    """A TLS scheduler without the client's certificates: a usage error before anything starts."""
+    if address is not None and address.startswith("tls://"):
+        import dask
+
+        if not dask.config.get("distributed.comm.tls.ca-file", None):
+            raise UsageError(f"sweep: --scheduler {address}: a TLS scheduler needs certificates: set "
+                             f"DASK_DISTRIBUTED__COMM__TLS__CA_FILE, DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT and "
+                             f"DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY (docs/sweeps.md)")
+
+
 def _on_dask(study, parts, save: _Saver, settings: SweepSettings) -> tuple[int, str]:
     import dask
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, LocalCluster
 
     cluster = None
     if settings.scheduler is None:
@@ -126,21 +149,13 @@ def _on_dask(study, parts, save: _Saver, settings: SweepSettings) -> tuple[int, 
         try:
             with dask.config.set({"distributed.comm.timeouts.connect": f"{CONNECT_TIMEOUT_S}s"}):
                 client, where = Client(settings.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s"), settings.scheduler
-        except (OSError, TimeoutError, ValueError) as exc:
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:  # TypeError: TLS configured wrong
             raise UsageError(f"sweep: --scheduler {settings.scheduler}: cannot connect: {exc}".splitlines()[0]) from None
     try:
         workers = len(client.scheduler_info()["workers"])
         client.run(_warm_up)  # imports before the clock starts: the rate is the runs'
         save.started(workers, where)
-        (shared,) = client.scatter([study], broadcast=True)
-        key = study.fingerprint()[:16]
-        futures = [client.submit(run_batch, shared, b, key=f"uavcoord-sweep-{key}-{b[0]}-{len(b)}") for b in parts]
-        try:
-            for fut in as_completed(futures):
-                save(fut.result())
-        finally:
-            for fut in futures:
-                fut.cancel()
+        run_on_client(client, study, parts, save, timeout_s=settings.timeout_s)
         return workers, where
     finally:
         client.close()
@@ -156,6 +171,9 @@ def run_sweep(study, out: str | Path, settings: SweepSettings = SweepSettings(),
     store = ResultsStore(out, study, fresh=settings.fresh)
     done = store.done()
     todo = [i for i in range(study.size) if i not in done]
+    if settings.timeout_s is not None and not settings.timeout_s > 0:
+        raise ValueError(f"timeout: expected a time above 0 s, got {settings.timeout_s}")
+    _check_scheduler(settings.scheduler)
     inline = settings.workers == 0 and settings.scheduler is None
     guess = 1 if inline else (settings.workers or os.cpu_count() or 1)
     parts = list(batches(todo, _batch_size(settings, len(todo), guess)))
@@ -164,7 +182,7 @@ def run_sweep(study, out: str | Path, settings: SweepSettings = SweepSettings(),
         if not parts:
             workers, where = 0, "nothing left to run"
         elif inline:
-            workers, where = _in_process(study, parts, save)
+            workers, where = _in_process(study, parts, save, settings.timeout_s)
         else:
             workers, where = _on_dask(study, parts, save, settings)
     t_end = time.perf_counter()

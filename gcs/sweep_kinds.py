@@ -2,7 +2,8 @@
 
 - :func:`rollout_row`: :func:`planner.rollout.rollout` with the run's perturbations, its random
   generator the run's own; the planner (and its threat graph) is kept for the next run of the
-  same radar field, weights and vehicles in the same process.
+  same radar field, weights and vehicles in the same thread (each thread its own: a Dask worker
+  with several threads runs several rollouts at once, and a planner is not shared between them).
 - :func:`surveil_row`: eq. 4.1's choice (:func:`planner.surveillance.choose_team`) between the
   whole team and the healthy-only team, each vehicle as the scenario's faults leave it: v_max =
   k x nominal with k the value of its latest actuator fault, sensor range = m x nominal with m
@@ -16,6 +17,7 @@ Each is a pure function of its :class:`gcs.sweep_study.RunInputs`.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 from gcs.sweep_options import RunKind
@@ -60,20 +62,21 @@ def _plan_columns(plans: list[_Plan]) -> dict:
             "plan_mission_cost": [p.mission_cost for p in plans]}
 
 
-_PLANNERS: dict[tuple, RendezvousPlanner] = {}  # per process: the last few, by everything a plan depends on
+_PLANNERS = threading.local()  # per thread: the last few planners, by everything a plan depends on
 _PLANNERS_KEPT = 8
 
 
 def _planner(scenario: Scenario, method) -> RendezvousPlanner:
     """The rendezvous planner of ``scenario`` (its threat graph built once per radar field,
-    weights, vehicles and method in this process; a planner's caches hold pure results only)."""
+    weights, vehicles and method in this thread; a planner's caches hold pure results only)."""
+    kept: dict[tuple, RendezvousPlanner] = _PLANNERS.__dict__.setdefault("by_key", {})
     key = (str(method), scenario.radars_km.tobytes(), scenario.radar_power.tobytes(), scenario.area_km.tobytes(),
            scenario.target_km.tobytes(), scenario.weights, scenario.planner, scenario.vehicles)
-    if key not in _PLANNERS:
-        if len(_PLANNERS) >= _PLANNERS_KEPT:
-            _PLANNERS.pop(next(iter(_PLANNERS)))
-        _PLANNERS[key] = RendezvousPlanner(scenario, method=method)
-    return _PLANNERS[key]
+    if key not in kept:
+        if len(kept) >= _PLANNERS_KEPT:
+            kept.pop(next(iter(kept)))
+        kept[key] = RendezvousPlanner(scenario, method=method)
+    return kept[key]
 
 
 def rollout_row(inputs) -> dict:

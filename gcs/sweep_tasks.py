@@ -6,17 +6,71 @@ the run -- a scenario the axes made invalid, a planner error, anything a run rai
 row's ``error``, never the sweep's end. :func:`run_batch` runs several indices in one task, so
 that a millisecond run does not pay a scheduler's overhead each (Dask's is about 1 ms a task);
 the rows are those of :func:`run_index` all the same.
+
+Failures no run can report itself -- its worker process died, or it never returned -- are made
+into rows by whoever watches the tasks (:mod:`gcs.sweep_dask`) with :func:`failed_row`. For
+that, each thread that runs a run says which (:func:`running`: the task's tag, the index, how
+long it has run), and :func:`run_index` with ``alarm_s`` (the main thread of this process only:
+``--workers 0``) ends a run that takes longer with :class:`RunTimeout`.
 """
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
-from typing import Iterable
+from contextlib import contextmanager
+from typing import Iterable, Iterator
 
 from gcs.sweep_columns import COLUMNS, coerce, schema
 from gcs.sweep_kinds import ROWS
 
-__all__ = ["run_index", "run_batch"]
+__all__ = ["run_index", "run_batch", "failed_row", "running", "RunTimeout"]
+
+_RUNNING: dict[int, tuple[str, int, float]] = {}  # thread id -> (task tag, index, time.monotonic() at its start)
+_RUNNING_LOCK = threading.Lock()
+
+
+class RunTimeout(Exception):
+    """A run took longer than the sweep's per-run timeout."""
+
+
+def running() -> list[tuple[str, int, float]]:
+    """(task tag, index, seconds so far) of each run this process is making now."""
+    now = time.monotonic()
+    with _RUNNING_LOCK:
+        return [(tag, index, now - t0) for tag, index, t0 in _RUNNING.values()]
+
+
+@contextmanager
+def _announced(tag: str, index: int) -> Iterator[None]:
+    me = threading.get_ident()
+    with _RUNNING_LOCK:
+        _RUNNING[me] = (tag, int(index), time.monotonic())
+    try:
+        yield
+    finally:
+        with _RUNNING_LOCK:
+            _RUNNING.pop(me, None)
+
+
+@contextmanager
+def _alarm(seconds: float | None) -> Iterator[None]:
+    """RunTimeout after ``seconds`` (None: never); the main thread only (a POSIX interval timer)."""
+    if seconds is None:
+        yield
+        return
+
+    def ring(signum, frame):
+        raise RunTimeout(f"still running after {seconds:g} s")
+
+    previous = signal.signal(signal.SIGALRM, ring)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 def _inputs_columns(study, values) -> dict:
@@ -24,24 +78,41 @@ def _inputs_columns(study, values) -> dict:
     return {a.column: coerce(values.get(a.key), types[a.column]) for a in study.axes}
 
 
-def run_index(study, index: int) -> dict:
-    """Row of run ``index`` (every column of the study's schema)."""
-    t0 = time.perf_counter()
-    row = {"index": int(index), "draw": int(index) % study.draws, "kind": str(study.kind), "error": None}
-    values: dict = {}
-    out: dict = {}
-    try:
-        values = study.values(index)
-        out = ROWS[study.kind](study.inputs(index, values))
-    except Exception as exc:  # a failed run is a row, not the sweep's end
-        row["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
-        out = {}
-    row["elapsed_s"] = time.perf_counter() - t0
+def _row(study, index: int, values: dict, out: dict, error: str | None, elapsed_s: float | None) -> dict:
+    row = {"index": int(index), "draw": int(index) % study.draws, "kind": str(study.kind), "error": error,
+           "elapsed_s": elapsed_s}
     row.update(_inputs_columns(study, values))
     row.update({c.name: out.get(c.name) for c in COLUMNS[study.kind]})
     return row
 
 
-def run_batch(study, indices: Iterable[int]) -> list[dict]:
+def run_index(study, index: int, *, tag: str = "", alarm_s: float | None = None) -> dict:
+    """Row of run ``index`` (every column of the study's schema). ``tag`` names the task in
+    :func:`running`; ``alarm_s``: a RunTimeout row after that long (main thread only)."""
+    t0 = time.perf_counter()
+    values: dict = {}
+    out: dict = {}
+    error = None
+    try:
+        with _announced(tag, index):
+            values = study.values(index)
+            with _alarm(alarm_s):
+                out = ROWS[study.kind](study.inputs(index, values))
+    except Exception as exc:  # a failed run is a row, not the sweep's end
+        error = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        out = {}
+    return _row(study, index, values, out, error, time.perf_counter() - t0)
+
+
+def run_batch(study, indices: Iterable[int], tag: str = "") -> list[dict]:
     """Rows of ``indices``, in that order."""
-    return [run_index(study, i) for i in indices]
+    return [run_index(study, i, tag=tag) for i in indices]
+
+
+def failed_row(study, index: int, error: str, elapsed_s: float | None = None) -> dict:
+    """The row of run ``index`` that ended without a row of its own (its inputs, ``error``)."""
+    try:
+        values = study.values(index)
+    except Exception:  # noqa: BLE001  (its inputs are then unknown, as in run_index)
+        values = {}
+    return _row(study, index, values, {}, error, elapsed_s)

@@ -25,7 +25,7 @@ values = [0.1, 0.2, 0.3]
 def test_sweep_writes_the_rows_and_prints_the_summary(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "s.toml").write_text(STUDY)
-    assert main(["sweep", "s.toml", "--workers", "0", "--no-progress"]) == 0
+    assert main(["sweep", "s.toml", "--workers", "0", "--no-progress", "--timeout", "60"]) == 0
     out = capsys.readouterr().out
     rows = pq.read_table(tmp_path / "cli-study.parquet").to_pylist()
     assert [(r["in.fault[1].value"], r["in.surveillance.alpha"]) for r in rows] == [
@@ -49,6 +49,10 @@ def test_sweep_writes_the_rows_and_prints_the_summary(tmp_path, capsys, monkeypa
     (["sweep", "ch4-both", "--workers", "-1"], "--workers: expected 0"),
     (["sweep", "ch4-both", "--scheduler", "tcp://127.0.0.1:9", "--workers", "2"], "--workers is for the LocalCluster"),
     (["sweep", "bad.toml"], "bad.toml: axis[0].values: expected a non-empty list"),
+    (["sweep", "ch4-both", "--timeout", "-1"], "--timeout: expected seconds, 0 or more"),
+    (["sweep", "ch4-both", "--timeout", "nan"], "--timeout: expected a finite number"),
+    (["sweep", "ch4-both", "--timeout", "soon"], "--timeout"),
+    (["sweep", "ch4-both", "--scheduler", "tls://127.0.0.1:9"], "a TLS scheduler needs certificates"),
 ])
 def test_bad_input_is_one_line_and_code_2(tmp_path, capsys, monkeypatch, argv, expected):
     monkeypatch.chdir(tmp_path)
