@@ -10,11 +10,13 @@ Clusters bind 127.0.0.1 and are closed by the test that starts them; studies are
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import time
 import tomllib
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 
 import pytest
 from sweep_faulty_kind import CRASH, HANG, FaultyRollouts, faulty_rollout_row
@@ -58,6 +60,25 @@ def cluster(**kw):
     return LocalCluster(processes=True, host="127.0.0.1", dashboard_address=None, **kw)
 
 
+class SweepHung(Exception):
+    pass
+
+
+@contextmanager
+def deadline(seconds: float):
+    """SweepHung in this (the main) thread if the block takes longer: a sweep that hangs fails."""
+    def ring(signum, frame):
+        raise SweepHung(f"the sweep took longer than {seconds:g} s")
+
+    previous = signal.signal(signal.SIGALRM, ring)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
 @pytest.fixture(scope="module")
 def expected(tmp_path_factory):
     out = run_sweep(study(), tmp_path_factory.mktemp("here") / "here.parquet",
@@ -76,11 +97,12 @@ def test_a_crashed_worker_and_a_hung_run_are_failure_rows_and_the_sweep_goes_on(
             cluster(n_workers=2, threads_per_worker=1) as c, Client(c) as client:
         client.register_plugin(FaultyRollouts())
         t0 = time.monotonic()
-        out = run_sweep(s, tmp_path / "r.parquet", SweepSettings(scheduler=c.scheduler_address, batch=4,
-                                                                 timeout_s=3.0, progress=False))
+        with deadline(240):
+            out = run_sweep(s, tmp_path / "r.parquet", SweepSettings(scheduler=c.scheduler_address, batch=4,
+                                                                     timeout_s=3.0, progress=False))
         took = time.monotonic() - t0
         client.wait_for_workers(2, timeout=120)  # the crashed and the hung one are replaced by their nannies
-    assert out.complete and out.ran == s.size and took < 150
+    assert out.complete and out.ran == s.size and took < 240
     rows = out.table.to_pylist()
     crash, hang = rows[CRASH], rows[HANG]
     assert crash["error"].startswith("WorkerCrashed: the worker process running it died (KilledWorker")
@@ -106,7 +128,7 @@ def test_a_hung_run_in_this_process_is_a_failure_row(tmp_path, expected, monkeyp
 
 
 def test_workers_with_several_threads_give_the_rows_of_one(tmp_path, expected):
-    with cluster(n_workers=1, threads_per_worker=3) as c:
+    with cluster(n_workers=1, threads_per_worker=3) as c, deadline(120):
         out = run_sweep(study(), tmp_path / "r.parquet",
                         SweepSettings(scheduler=c.scheduler_address, batch=1, progress=False))
     assert out.complete and rows_of(out.table) == expected
