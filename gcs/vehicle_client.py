@@ -14,7 +14,7 @@ per-vehicle coroutines addressed by system id:
 - parameters (:mod:`gcs.params`): ``param_set`` / ``param_get`` / ``param_request_list``, values
   in the encoding of the vehicle's autopilot; the limit parameters its profile names are read
   when a vehicle is discovered or comes back (``fetch_limits``);
-- what the autopilot is (:mod:`gcs.autopilot_version`): AUTOPILOT_VERSION asked for then too,
+- what the autopilot is (:mod:`gcs.vehicle_facts`, :mod:`gcs.autopilot_version`): AUTOPILOT_VERSION asked for then too,
   kept in ``versions``; ``autopilot_version(sysid)`` waits for it, bounded (None: no answer);
 - telemetry events (:mod:`gcs.telemetry_events`) through ``subscribe()`` (an async iterator
   with its own queue) or ``add_listener(callback)``, and ``state(sysid)`` snapshots
@@ -31,7 +31,6 @@ the caller's event loop; ``close()`` cancels the background tasks and closes the
 from __future__ import annotations
 
 import asyncio
-import logging
 import math
 import time
 from pathlib import Path
@@ -40,34 +39,29 @@ from typing import Callable, Iterable, Mapping, Sequence
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.autopilot import FlightMode
-from gcs.autopilot_version import REQUEST_WAIT_S, AutopilotVersion
-from gcs.commands import COMMAND_MESSAGES, COMMAND_TIMEOUT_S, CommandError, CommandExchange, command_params
+from gcs.autopilot_version import AutopilotVersion
+from gcs.commands import COMMAND_MESSAGES, COMMAND_TIMEOUT_S, CommandExchange, command_params
 from gcs.event_streams import EventHub, EventStream
 from gcs.exchanges import ExchangeRunner
 from gcs.links import GCS_COMPONENT_ID, GCS_SYSTEM_ID, MavlinkLink
 from mavwire import MissionItem
 from gcs.mission_transfer import RETRIES
 from gcs.mission_upload import FleetUploadError, UploadReport, VehicleMissions
-from gcs.params import PARAM_MESSAGES, PARAM_TIMEOUT_S, ParamError, ParamExchange, ParamListExchange
+from gcs.params import PARAM_MESSAGES, PARAM_TIMEOUT_S, ParamExchange, ParamListExchange
 from gcs.plan_missions import for_autopilot
 from gcs.plan_seq import home_offset, wire_seq
-from gcs.telemetry import LINK_LOST_S, SENSOR_RANGE_PARAMS, SPEED_MAX_PARAM, SPEED_MIN_PARAM, TelemetryStore
+from gcs.telemetry import LINK_LOST_S, TelemetryStore
 from gcs.telemetry_events import LinkRegained, VehicleDiscovered
 from gcs.tlog import TlogWriter
-from gcs.vehicle_telemetry import VehicleLimits, VehicleTelemetry
+from gcs.vehicle_facts import VehicleFacts, VehicleNotFound
+from gcs.vehicle_telemetry import VehicleTelemetry
 from planner.scenario import Origin
 
 
 __all__ = ["GcsClient", "VehicleNotFound"]
 
-log = logging.getLogger(__name__)
 
-
-class VehicleNotFound(LookupError):
-    """No HEARTBEAT has been seen from this system id."""
-
-
-class GcsClient:
+class GcsClient(VehicleFacts):
     """The GCS's view of its vehicles. ``async with GcsClient(listen="udpin:127.0.0.1:14550") as gcs:``."""
 
     def __init__(self, *, listen: str | None = "udpin:0.0.0.0:14550", connect: Sequence[str] = (),
@@ -201,84 +195,6 @@ class GcsClient:
             if self.clock() >= deadline:
                 raise TimeoutError(f"vehicles {sysids} not all seen within {timeout_s} s (have {have})")
             await asyncio.sleep(0.02)
-
-    # ------------------------------------------------------------------ what the autopilot is
-
-    def _keep_version(self, msg) -> None:
-        sysid = msg.get_srcSystem()
-        if sysid in self.telemetry and msg.get_srcComponent() == self.state(sysid).component_id:
-            self.versions[sysid] = AutopilotVersion.from_message(msg)
-
-    def _ask_version(self, sysid: int) -> asyncio.Task:
-        task = self._version_tasks.get(sysid)
-        if task is None or task.done():
-            task = asyncio.get_running_loop().create_task(self._request_version(sysid))
-            self._version_tasks[sysid] = task
-            self._tasks.add(task)
-            task.add_done_callback(self._tasks.discard)
-        return task
-
-    async def _request_version(self, sysid: int) -> bool:
-        """MAV_CMD_REQUEST_MESSAGE(AUTOPILOT_VERSION), or where that is not supported
-        MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES(1); the message itself answers either. True
-        once a request was taken (the message follows its ACK)."""
-        answer = frozenset({"AUTOPILOT_VERSION"})
-        for command, param1 in ((mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
-                                (mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1)):
-            try:
-                result = await self.command_long(sysid, command, param1, check=False, effect=lambda m: True,
-                                                 effect_messages=answer)
-            except (CommandError, VehicleNotFound):
-                log.info("system %s: AUTOPILOT_VERSION not answered", sysid)
-                return False
-            if result == mavlink.MAV_RESULT_ACCEPTED or sysid in self.versions:
-                return True
-        return False
-
-    async def autopilot_version(self, sysid: int, *, timeout_s: float = REQUEST_WAIT_S) -> AutopilotVersion | None:
-        """The vehicle's AUTOPILOT_VERSION: asked for if it was not, waited for up to ``timeout_s``
-        (wall); None if it did not answer by then."""
-        end = time.monotonic() + timeout_s
-        if sysid not in self.versions:
-            task = self._ask_version(sysid)
-            try:
-                taken = await asyncio.wait_for(asyncio.shield(task), timeout_s)
-            except (asyncio.TimeoutError, TimeoutError):
-                taken = False
-            while taken and sysid not in self.versions and time.monotonic() < end:  # it follows the ACK
-                await asyncio.sleep(0.02)
-        return self.versions.get(sysid)
-
-    async def _fetch_limits(self, sysid: int) -> None:
-        try:
-            await self.refresh_limits(sysid)
-        except (ParamError, VehicleNotFound):
-            log.warning("system %s: could not read its limit parameters", sysid)
-
-    async def refresh_limits(self, sysid: int, *, timeout_s: float = PARAM_TIMEOUT_S,
-                             retries: int = RETRIES) -> VehicleLimits:
-        """Read the speed limits its autopilot's profile names (AIRSPEED_MIN / AIRSPEED_MAX on
-        ArduPilot, FW_AIRSPD_MIN / FW_AIRSPD_MAX / FW_AIRSPD_TRIM on PX4) and the sensor-range
-        parameter; the vehicle's limits.
-
-        Done automatically when a vehicle is discovered or comes back (``fetch_limits``).
-        A sensor-range parameter is optional: asked once, without re-sends; one the vehicle
-        does not answer for is in ``missing_params`` and never asked again; none is asked of an
-        autopilot whose profile has none (PX4).
-        """
-        profile = self.state(sysid).profile
-        names = profile.limit_params or (SPEED_MIN_PARAM, SPEED_MAX_PARAM)
-        await asyncio.gather(*(self.param_get(sysid, n, timeout_s=timeout_s, retries=retries) for n in names))
-        missing = self.missing_params.setdefault(sysid, set())
-        for name in SENSOR_RANGE_PARAMS if profile.sensor_range_param else ():
-            if name in missing:
-                continue
-            try:
-                await self.param_get(sysid, name, timeout_s=timeout_s, retries=0)
-                break
-            except ParamError:
-                missing.add(name)
-        return self.telemetry.limits(sysid)
 
     def send(self, msg, sysid: int | None = None) -> int:
         """Send any pymavlink message to ``sysid`` (None: everyone); datagrams sent."""
