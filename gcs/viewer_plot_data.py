@@ -174,6 +174,26 @@ def _vline(x: np.ndarray, at: float, y_lo: float, y_hi: float) -> np.ndarray:
     return y
 
 
+def _checked_coordination(curves, window_s, arrival_t_s, colours, arrivals_s, vehicle_windows_s):
+    """The coordination plot's inputs checked: (pieces, team windows, arrival time, arrivals, own windows)."""
+    if not curves:
+        raise ValueError("coordination plot: expected at least one vehicle curve")
+    pieces = _intervals(curves, colours or {})
+    windows = _checked_windows(window_s)
+    if arrival_t_s is not None:
+        if not math.isfinite(float(arrival_t_s)):
+            raise ValueError(f"arrival_t_s: expected a finite time, got {arrival_t_s}")
+        arrival_t_s = float(arrival_t_s)
+    if not pieces:
+        raise ValueError("coordination plot: every curve is empty (all costs NaN)")
+    arrivals = {int(k): float(v) for k, v in (arrivals_s or {}).items()}
+    if not all(math.isfinite(t) for t in arrivals.values()):
+        raise ValueError(f"arrivals_s: expected finite times, got {arrivals}")
+    own = dict(zip(sorted((vehicle_windows_s or {})), _checked_windows(
+        [vehicle_windows_s[k] for k in sorted(vehicle_windows_s or {})])))
+    return pieces, windows, arrival_t_s, arrivals, own
+
+
 def coordination_plot_data(
     curves: Mapping[int, tuple[np.ndarray, np.ndarray]],
     *,
@@ -195,21 +215,8 @@ def coordination_plot_data(
     line; ``vehicle_windows_s``: each vehicle's window [T_S + Delta_i, T_S + Delta_i + tau_i]
     as a bracket in its colour (loose sequencing, the shaded regions of Fig. 3.5).
     """
-    if not curves:
-        raise ValueError("coordination plot: expected at least one vehicle curve")
-    pieces = _intervals(curves, colours or {})
-    windows = _checked_windows(window_s)
-    if arrival_t_s is not None:
-        if not math.isfinite(float(arrival_t_s)):
-            raise ValueError(f"arrival_t_s: expected a finite time, got {arrival_t_s}")
-        arrival_t_s = float(arrival_t_s)
-    if not pieces:
-        raise ValueError("coordination plot: every curve is empty (all costs NaN)")
-    arrivals = {int(k): float(v) for k, v in (arrivals_s or {}).items()}
-    if not all(math.isfinite(t) for t in arrivals.values()):
-        raise ValueError(f"arrivals_s: expected finite times, got {arrivals}")
-    own = dict(zip(sorted((vehicle_windows_s or {})), _checked_windows(
-        [vehicle_windows_s[k] for k in sorted(vehicle_windows_s or {})])))
+    pieces, windows, arrival_t_s, arrivals, own = _checked_coordination(
+        curves, window_s, arrival_t_s, colours, arrivals_s, vehicle_windows_s)
     yall = np.concatenate([c for _, _, _, c in pieces])
     y_lo, y_hi = _padded(float(yall.min()), float(yall.max()))
     x = _shared_x(pieces, windows + list(own.values()), None if arrivals else arrival_t_s, arrivals.values())
