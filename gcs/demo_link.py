@@ -84,6 +84,6 @@ def demo_link(text: str | None, gcs_port: int | None, n_vehicles: int) -> DemoLi
                 raise UsageError(f"{flag} {text}: {n_vehicles} vehicles need UDP ports {port}..{port + n_vehicles - 1}")
             connect = tuple(f"udpout:{peer.host}:{port + i}" for i in range(n_vehicles))
         else:
-            connect = (str(peer),)
+            connect = (str(Endpoint(ep.mode, peer.host, port)),)
     return DemoLink(gcs=gcs, vehicles=vehicles, listen=listen, connect=connect,
                     simulator=link_kwargs(vehicles, bind, n_vehicles))
