@@ -46,7 +46,7 @@ class DemoLink:
     simulator: dict
 
     def __str__(self) -> str:
-        return f"GCS {self.gcs}, vehicles {self.vehicles}"
+        return f"GCS {self.listen or ', '.join(self.connect)}, vehicles {self.vehicles}"
 
 
 def _resolve(host: str, flag: str) -> str:
