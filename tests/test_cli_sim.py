@@ -1,6 +1,7 @@
 """`uavcoord sim` (gcs/cli_sim.py): bad arguments exit 2 with one line; a real run serves
 the scenario's vehicles (plus added ones) to a GCS port and applies a --fault in mission time."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -37,7 +38,8 @@ def test_sim_command_serves_vehicles_and_applies_cli_fault():
     proc = subprocess.Popen(
         [sys.executable, "-m", "gcs", "sim", "--count", "4", "--out", f"udpout:127.0.0.1:{client.port}",
          "--speedup", "20", "--no-scenario-faults", "--fault", "2@5:k=0.5"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONFAULTHANDLER": "1"})  # SIGABRT dumps its threads if it hangs
     try:
         ports = {}
         end = time.monotonic() + 20.0
@@ -58,7 +60,13 @@ def test_sim_command_serves_vehicles_and_applies_cli_fault():
         assert st.get_srcSystem() == 2 and "k=0.500" in st.text
     finally:
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=15)
-        client.close()
+        try:
+            out, err = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:  # a hang on Ctrl-C: fail with where each of its threads was
+            proc.send_signal(signal.SIGABRT)
+            out, err = proc.communicate(timeout=15)
+            pytest.fail("uavcoord sim did not stop within 30 s of SIGINT; its threads:\n" + err[-6000:])
+        finally:
+            client.close()
     assert proc.returncode == 0, err
     assert "stopped at simulated t" in out
