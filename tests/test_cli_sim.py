@@ -39,7 +39,10 @@ def test_sim_command_serves_vehicles_and_applies_cli_fault():
         [sys.executable, "-m", "gcs", "sim", "--count", "4", "--out", f"udpout:127.0.0.1:{client.port}",
          "--speedup", "20", "--no-scenario-faults", "--fault", "2@5:k=0.5"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env={**os.environ, "PYTHONFAULTHANDLER": "1"})  # SIGABRT dumps its threads if it hangs
+        env={**os.environ, "PYTHONFAULTHANDLER": "1"},  # SIGABRT dumps its threads if it hangs
+        # Ctrl-C as at a terminal: a test run started in the background (nohup, `&` in a script)
+        # ignores SIGINT, and a child inherits that
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         ports = {}
         end = time.monotonic() + 20.0
