@@ -1,6 +1,7 @@
 """Running a sweep: the study's runs as Dask tasks, rows saved as they come, a progress bar.
 
-Where the tasks run (:class:`SweepSettings`):
+Where the tasks run (:class:`SweepSettings`; the cluster is :func:`dask_client`'s, which
+tools/search_layout.py uses as well):
 
 - by default on a ``dask.distributed.LocalCluster`` started for the sweep, one single-threaded
   worker process per core, listening on 127.0.0.1 only and closed at the end;
@@ -26,6 +27,7 @@ import os
 import signal
 import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -40,7 +42,7 @@ from gcs.sweep_dask import run_on_client
 from gcs.sweep_results import ResultsStore
 from gcs.sweep_tasks import run_index
 
-__all__ = ["SweepSettings", "SweepOutcome", "run_sweep", "batches", "LOCAL_HOST", "DEFAULT_TIMEOUT_S"]
+__all__ = ["SweepSettings", "SweepOutcome", "run_sweep", "batches", "dask_client", "LOCAL_HOST", "DEFAULT_TIMEOUT_S"]
 
 LOCAL_HOST = "127.0.0.1"
 CONNECT_TIMEOUT_S = 10  # to an existing scheduler
@@ -122,45 +124,67 @@ def _warm_up() -> None:
     import gcs.sweep_kinds  # noqa: F401  (the planner; a mission's modules come with its first run)
 
 
-def _check_scheduler(address: str | None) -> None:
+def _check_scheduler(address: str | None, who: str = "sweep") -> None:
     """A TLS scheduler without the client's certificates: a usage error before anything starts."""
     if address is not None and address.startswith("tls://"):
         import dask
 
         if not dask.config.get("distributed.comm.tls.ca-file", None):
-            raise UsageError(f"sweep: --scheduler {address}: a TLS scheduler needs certificates: set "
+            raise UsageError(f"{who}: --scheduler {address}: a TLS scheduler needs certificates: set "
                              f"DASK_DISTRIBUTED__COMM__TLS__CA_FILE, DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT and "
                              f"DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY (docs/sweeps.md)")
 
 
-def _on_dask(study, parts, save: _Saver, settings: SweepSettings) -> tuple[int, str]:
+@contextmanager
+def dask_client(scheduler: str | None = None, workers: int | None = None, *, who: str = "sweep"):
+    """A ``dask.distributed.Client`` where the sweep runs its tasks, closed (with its cluster) at the end.
+
+    ``scheduler`` (``tcp://HOST:PORT``, ``tls://HOST:PORT``): that cluster, as it is; otherwise a
+    LocalCluster of ``workers`` single-threaded worker processes (None: one per core) on 127.0.0.1,
+    no dashboard; ``workers=0`` without a scheduler yields None (run in this process). A scheduler
+    that cannot be reached, or a TLS one without certificates, is a :class:`UsageError` naming ``who``.
+    """
+    if scheduler is None and workers == 0:
+        yield None
+        return
     import dask
     from dask.distributed import Client, LocalCluster
 
+    _check_scheduler(scheduler, who)
     cluster = None
-    if settings.scheduler is None:
-        n = settings.workers or os.cpu_count() or 1
+    if scheduler is None:
+        n = workers or os.cpu_count() or 1
         # every task sent to a worker at once (no scheduler-side queue): no round trip between tasks
         with dask.config.set({"distributed.scheduler.worker-saturation": math.inf}):
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host=LOCAL_HOST,
                                    dashboard_address=None)
-        client, where = Client(cluster), "LocalCluster"
+        try:
+            client = Client(cluster)
+        except BaseException:
+            cluster.close()
+            raise
     else:
         try:
             with dask.config.set({"distributed.comm.timeouts.connect": f"{CONNECT_TIMEOUT_S}s"}):
-                client, where = Client(settings.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s"), settings.scheduler
+                client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
         except (OSError, TimeoutError, ValueError, TypeError) as exc:  # TypeError: TLS configured wrong
-            raise UsageError(f"sweep: --scheduler {settings.scheduler}: cannot connect: {exc}".splitlines()[0]) from None
+            raise UsageError(f"{who}: --scheduler {scheduler}: cannot connect: {exc}".splitlines()[0]) from None
     try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _on_dask(study, parts, save: _Saver, settings: SweepSettings) -> tuple[int, str]:
+    with dask_client(settings.scheduler, settings.workers) as client:
+        where = "LocalCluster" if settings.scheduler is None else settings.scheduler
         workers = len(client.scheduler_info()["workers"])
         client.run(_warm_up)  # imports before the clock starts: the rate is the runs'
         save.started(workers, where)
         run_on_client(client, study, parts, save, timeout_s=settings.timeout_s)
         return workers, where
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def run_sweep(study, out: str | Path, settings: SweepSettings = SweepSettings(), *,
