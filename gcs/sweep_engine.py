@@ -140,8 +140,8 @@ def dask_client(scheduler: str | None = None, workers: int | None = None, *, who
     """A ``dask.distributed.Client`` where the sweep runs its tasks, closed (with its cluster) at the end.
 
     ``scheduler`` (``tcp://HOST:PORT``, ``tls://HOST:PORT``): that cluster, as it is; otherwise a
-    LocalCluster of ``workers`` single-threaded worker processes (None: one per core) on 127.0.0.1,
-    no dashboard; ``workers=0`` without a scheduler yields None (run in this process). A scheduler
+    LocalCluster of ``workers`` single-threaded worker processes (None: one per core), listening on
+    127.0.0.1 only; ``workers=0`` without a scheduler yields None (run in this process). A scheduler
     that cannot be reached, or a TLS one without certificates, is a :class:`UsageError` naming ``who``.
     """
     if scheduler is None and workers == 0:
