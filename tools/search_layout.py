@@ -1,4 +1,4 @@
-"""Search for the built-in `thesis` / `thesis-multi` layouts (SPEC 3; brief A).
+"""Search for the built-in `thesis` / `thesis-multi` layouts: a seed scan and a hill-climb on Dask.
 
 Seeded random layouts (33 well-spaced radars of equal power in a 60 x 50 km area, three
 separate bases, one target) are flown with :func:`planner.rollout.rollout` and scored by
@@ -13,26 +13,43 @@ the margins of the thesis's decision sequence (Section 3.4.2):
      are candidates, one has the lower team cost and the other the earlier ETA, and the
      mission cost (3.20) picks one.
 
-Margins are in seconds (windows, gaps) and relative cost differences; the best layouts by
-nominal margin seeds a hill-climb whose objective averages the margins over the nominal
-rollout and a few fixed perturbed ones (start positions +-1 km, re-plan positions +-1 km,
-fault times +-5 s, re-plan delay 0-3 s); the result is checked on fresh perturbations with
-methods exact and thesis -- as ``uavcoord sweep`` rollout studies on Dask (:func:`sweep_check`:
-the share of perturbed rollouts whose decision sequence is the nominal one) -- and written as
-the two TOML files.
+Margins are in seconds (windows, gaps) and relative cost differences. The three stages all
+run on one Dask cluster (:func:`gcs.sweep_engine.dask_client`: a LocalCluster of ``--workers``
+single-threaded processes on 127.0.0.1, or ``--scheduler tcp://HOST:PORT``; ``--workers 0``:
+in this process, one evaluation after another), and none of their results depends on where
+or on how many workers they ran:
 
-    python tools/search_layout.py --variant 2 --seeds 0:800 --climb 1500 --out-dir /tmp
+- the seed scan (:func:`scan`): each seed's nominal score, a pure function of the seed, as
+  Dask tasks of a few seeds each; the best seed starts the climb;
+- the hill-climb (:func:`climb`), whose objective averages the margins over the nominal
+  rollout and a few fixed perturbed ones (start positions +-1 km, re-plan positions +-1 km,
+  fault times +-5 s, re-plan delay 0-3 s): each step draws ``--batch`` mutations of the current
+  layout from one seeded generator, scores the valid ones as Dask tasks and moves to the best
+  if it scores at least as well as the current layout (a tie: the first drawn). The result
+  depends on the batch and the seeds only (the default batch, twice the workers, does follow
+  the cluster: give ``--batch`` to repeat a climb elsewhere); ``--batch 1`` is the serial climb
+  of one mutation at a time;
+- the final check (:func:`sweep_check`), on fresh perturbations with methods exact and thesis,
+  as ``uavcoord sweep`` rollout studies: the share of perturbed rollouts whose decision
+  sequence is the nominal one.
+
+The result is written as the two TOML files.
+
+    python tools/search_layout.py --variant 2 --seeds 0:800 --climb 1500 --workers 2 --out-dir /tmp
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 
 import numpy as np
 
+from gcs.errors import UsageError
+from planner.errors import ScenarioError
 from planner.paths import PathMethod
 from planner.rendezvous import RendezvousPlanner
 from planner.rollout import rollout
@@ -418,75 +435,210 @@ def mutate(lay, rng):
     return radars.round(3), bases.round(2), target.round(2)
 
 
+def objective(lay, robust_n: int = 0, methods=(PathMethod.EXACT,),
+              robust_multi: int | None = None) -> tuple[float, dict]:
+    """The climb's (score, detail) of ``lay``: :func:`evaluate_pass` (``robust_multi == -1``),
+    :func:`evaluate_robust` (``robust_n`` > 0) or the nominal :func:`evaluate`. Pure."""
+    if robust_multi == -1:
+        return evaluate_pass(lay, robust_n, methods)
+    return evaluate_robust(lay, robust_n, methods, robust_multi) if robust_n else evaluate(lay, methods)
+
+
+def _objectives(client, lays: list, robust_n: int, methods, robust_multi) -> list[tuple[float, dict]]:
+    """:func:`objective` of each layout, in their order: as Dask tasks on ``client``, or here (None)."""
+    if client is None:
+        return [objective(x, robust_n, methods, robust_multi) for x in lays]
+    futures = [client.submit(objective, x, robust_n, methods, robust_multi, pure=False) for x in lays]
+    return client.gather(futures)
+
+
+def seed_scores(seeds, variant: int) -> list[tuple[float, int]]:
+    """(nominal :func:`evaluate` score, seed) of each of ``seeds`` whose :func:`random_layout`
+    (generator ``variant``) fits and is :func:`valid`; the others are left out. Pure."""
+    out = []
+    for seed in seeds:
+        lay = random_layout(seed, structured=variant)
+        if lay is not None and valid(lay):
+            out.append((evaluate(lay)[0], seed))
+    return out
+
+
+def scan(seeds, variant: int, client=None, *, per_task: int | None = None) -> list[tuple[float, int]]:
+    """:func:`seed_scores` of ``seeds``, best first: as Dask tasks of ``per_task`` seeds each on
+    ``client`` (None: about four tasks per worker), or in this process (``client`` None). The
+    same list either way: each score is a function of its seed alone."""
+    seeds = [int(x) for x in seeds]
+    if client is None:
+        scored = seed_scores(seeds, variant)
+    else:
+        n = max(1, len(client.scheduler_info()["workers"]))
+        size = per_task or max(1, math.ceil(len(seeds) / (4 * n)))
+        parts = [seeds[k:k + size] for k in range(0, len(seeds), size)]
+        futures = client.map(seed_scores, parts, variant=variant, pure=False)
+        scored = [x for part in client.gather(futures) for x in part]
+    scored.sort(reverse=True)
+    return scored
+
+
 def climb(lay, iters: int, seed: int, methods=(PathMethod.EXACT,), log=print, robust_n: int = 0,
-          robust_multi: int | None = None):
+          robust_multi: int | None = None, *, batch: int = 1, client=None):
+    """Hill-climb ``iters`` mutations from ``lay``; returns (layout, score, detail).
+
+    Each step draws ``batch`` mutations (:func:`mutate`) of the current layout, in order, from
+    one generator seeded ``seed``, scores the valid ones with :func:`objective` (as Dask tasks on
+    ``client``; in this process when it is None) and moves to the best of them if it scores at
+    least the current layout's (a tie: the first drawn); the last step draws what is left of
+    ``iters``. The result depends on ``batch`` and ``seed`` only, not on ``client`` or its
+    workers; ``batch=1`` is the serial climb of one mutation at a time."""
+    if batch < 1:
+        raise ValueError(f"batch: expected at least 1 mutation per step, got {batch}")
     rng = np.random.default_rng(seed)
-
-    def ev(x):
-        if robust_multi == -1:
-            return evaluate_pass(x, robust_n, methods)
-        return evaluate_robust(x, robust_n, methods, robust_multi) if robust_n else evaluate(x, methods)
-
-    best, detail = ev(lay)
-    for it in range(iters):
-        cand = mutate(lay, rng)
-        if not valid(cand):
-            continue
-        sc, det = ev(cand)
-        if sc >= best:
-            if sc > best:
-                log(f"  iter {it}: score {sc:.3f}")
-            lay, best, detail = cand, sc, det
+    (best, detail), = _objectives(client, [lay], robust_n, methods, robust_multi)
+    it = 0
+    while it < iters:
+        k = min(batch, iters - it)
+        cands = [c for c in (mutate(lay, rng) for _ in range(k)) if valid(c)]
+        scores = _objectives(client, cands, robust_n, methods, robust_multi)
+        if scores:
+            j = max(range(len(scores)), key=lambda i: scores[i][0])  # the first of the best
+            sc, det = scores[j]
+            if sc >= best:
+                if sc > best:
+                    log(f"  iter {it + k - 1}: score {sc:.3f}")
+                lay, best, detail = cands[j], sc, det
+        it += k
     return lay, best, detail
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def _share(client) -> None:
+    """Make this tool's functions importable on ``client``'s workers (their path need not have
+    tools/ on it): as a script it is ``__main__``, whose functions Dask sends by value anyway;
+    imported (``search_layout``), the file is uploaded to every worker."""
+    if client is not None and __name__ != "__main__":
+        client.upload_file(__file__)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _seed_range(text: str) -> range:
+    try:
+        lo, hi = (int(x) for x in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LO:HI (two integers), got {text!r}") from None
+    if not lo < hi:
+        raise argparse.ArgumentTypeError(f"expected LO < HI, got {text!r}")
+    return range(lo, hi)
+
+
+def _at_least(low: int):
+    def parse(text: str) -> int:
+        try:
+            x = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if x < low:
+            raise argparse.ArgumentTypeError(f"expected at least {low}, got {x}")
+        return x
+
+    return parse
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="search_layout", description=__doc__.splitlines()[0],
+                 epilog="The scan, the climb and the final check run on one Dask cluster: a LocalCluster "
+                        "of --workers single-threaded processes on 127.0.0.1, or --scheduler; --workers 0 "
+                        "runs them in this process, one after another. Results do not depend on where they "
+                        "ran (the climb's on --batch and the seeds only).")
     ap.add_argument("--variant", type=int, default=2, help="structured generator variant (0 = unstructured)")
-    ap.add_argument("--seeds", default="0:800", help="seed range LO:HI to scan")
+    ap.add_argument("--seeds", type=_seed_range, default="0:800", metavar="LO:HI",
+                    help="seed range to scan (on Dask, a few seeds per task)")
     ap.add_argument("--start", type=int, default=None, help="skip the scan: start from this seed")
-    ap.add_argument("--climb", type=int, default=1500, help="hill-climb iterations (robust objective)")
+    ap.add_argument("--climb", type=_at_least(0), default=1500,
+                    help="hill-climb mutations (robust objective), in rounds of 50 (0: no climb)")
     ap.add_argument("--climb-seed", type=int, default=41)
-    ap.add_argument("--robust-n", type=int, default=4, help="perturbed rollouts in the climb objective")
+    ap.add_argument("--batch", type=_at_least(1), default=None,
+                    help="climb: mutations drawn and scored (as Dask tasks) per step; the best is kept if it "
+                         "is no worse (default: twice the workers, 1 with --workers 0; 1 is the serial climb)")
+    ap.add_argument("--robust-n", type=_at_least(0), default=4, help="perturbed rollouts in the climb objective")
     ap.add_argument("--objective", choices=("margins", "pass"), default="margins",
                     help="climb on mean capped margins, or on the count of perturbed rollouts that pass")
     ap.add_argument("--from-toml", default=None, help="start the climb from an existing thesis.toml layout")
-    ap.add_argument("--trials", type=int, default=15, help="perturbed rollouts of the final check")
-    ap.add_argument("--workers", type=int, default=None,
-                    help="final check: LocalCluster workers (default one per core; 0: in this process)")
+    ap.add_argument("--trials", type=_at_least(1), default=15, help="perturbed rollouts of the final check")
+    ap.add_argument("--workers", type=_at_least(0), default=None,
+                    help="LocalCluster worker processes for the scan, the climb and the final check "
+                         "(default one per core; 0: all in this process, serially)")
     ap.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
-                    help="final check: an existing Dask scheduler to run it on")
+                    help="an existing Dask scheduler to run them on instead (its workers need this "
+                         "package installed)")
     ap.add_argument("--out-dir", default=None, help="write thesis.toml and thesis-multi.toml here")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None) -> int:
+    try:
+        return _main(argv)
+    except UsageError as exc:
+        print(f"error: {exc}".splitlines()[0], file=sys.stderr)
+        return 2
+
+
+def _main(argv) -> int:
+    from gcs.sweep_engine import dask_client
+
+    args = parser().parse_args(argv)
+    if args.out_dir is not None and not os.path.isdir(args.out_dir):
+        raise UsageError(f"search_layout: --out-dir {args.out_dir}: no such folder")
     t0 = time.perf_counter()
     if args.from_toml:
         from planner.scenario import load_scenario
 
-        sc = load_scenario(args.from_toml)
-        lay = (sc.radars_km.copy(), np.array([v.base_km for v in sc.vehicles]), sc.target_km.copy())
-        start = args.from_toml
-    elif args.start is None:
-        lo, hi = (int(x) for x in args.seeds.split(":"))
-        scored = []
-        for seed in range(lo, hi):
-            lay = random_layout(seed, structured=args.variant)
-            if lay is None or not valid(lay):
-                continue
-            scored.append((evaluate(lay)[0], seed))
-        scored.sort(reverse=True)
-        print(f"scanned {hi - lo} seeds in {time.perf_counter() - t0:.0f} s; best {scored[:5]}", flush=True)
-        start = scored[0][1]
-    else:
-        start = args.start
-    if not args.from_toml:
-        lay = random_layout(start, structured=args.variant)
-    mode = -1 if args.objective == "pass" else None
-    for rnd in range(max(1, args.climb // 50)):
-        lay, sc, det = climb(lay, 50, args.climb_seed * 1000 + rnd, log=lambda m: None, robust_n=args.robust_n,
-                             robust_multi=mode)
-        print(f"round {rnd}: score {sc:.3f}, weak margins {({k: v for k, v in det.items() if v < 1})}", flush=True)
-    print(f"final check: {args.trials} perturbed rollouts x 2 scenarios x 2 methods, on Dask", flush=True)
-    shares = sweep_check(lay, args.trials, seed=7, workers=args.workers, scheduler=args.scheduler)
+        try:
+            sc = load_scenario(args.from_toml)
+        except ScenarioError as exc:
+            raise UsageError(f"search_layout: --from-toml {exc}") from None
+        if len(sc.vehicles) != 3:
+            raise UsageError(f"search_layout: --from-toml {args.from_toml}: expected 3 vehicles, "
+                             f"got {len(sc.vehicles)}")
+    with dask_client(args.scheduler, args.workers, who="search_layout") as client:
+        _share(client)
+        workers = 0 if client is None else len(client.scheduler_info()["workers"])
+        where = "in this process" if client is None else \
+            f"on {workers} Dask workers ({args.scheduler or 'LocalCluster'})"
+        if args.from_toml:
+            lay = (sc.radars_km.copy(), np.array([v.base_km for v in sc.vehicles]), sc.target_km.copy())
+            start = args.from_toml
+        elif args.start is None:
+            scored = scan(args.seeds, args.variant, client)
+            if not scored:
+                raise UsageError(f"search_layout: --seeds {args.seeds.start}:{args.seeds.stop}: "
+                                 f"no seed gives a valid layout")
+            print(f"scanned {len(args.seeds)} seeds {where} in {time.perf_counter() - t0:.0f} s; "
+                  f"best {scored[:5]}", flush=True)
+            start = scored[0][1]
+        else:
+            start = args.start
+        if not args.from_toml:
+            lay = random_layout(start, structured=args.variant)
+            if lay is None:
+                raise UsageError(f"search_layout: --start {start}: the seed gives no layout (variant {args.variant})")
+        batch = args.batch or max(1, 2 * workers)
+        print(f"climb: {args.climb} mutations from {start}, {batch} per step, {where}", flush=True)
+        mode = -1 if args.objective == "pass" else None
+        for rnd in range(math.ceil(args.climb / 50)):  # rounds of 50, each with its seed
+            lay, score, det = climb(lay, min(50, args.climb - 50 * rnd), args.climb_seed * 1000 + rnd,
+                                    log=lambda m: None, robust_n=args.robust_n, robust_multi=mode, batch=batch,
+                                    client=client)
+            print(f"round {rnd}: score {score:.3f}, weak margins {({k: v for k, v in det.items() if v < 1})}",
+                  flush=True)
+        print(f"final check: {args.trials} perturbed rollouts x 2 scenarios x 2 methods, "
+              f"{'in this process' if client is None else 'on Dask'}", flush=True)
+        if client is None:
+            shares = sweep_check(lay, args.trials, seed=7, workers=0)
+        else:  # the same cluster
+            shares = sweep_check(lay, args.trials, seed=7, scheduler=args.scheduler or client.scheduler.address)
     print(f"final: the nominal decisions held in {min(shares.values()):.1%} of the rollouts at worst")
     if args.out_dir:
         radars, bases, target = lay
@@ -494,7 +646,8 @@ def main(argv=None) -> int:
             name = "thesis-multi" if multi else "thesis"
             d = layout_dict(name, radars, bases, target, FAULTS_MULTI if multi else FAULTS)
             note = (f"layout from tools/search_layout.py --variant {args.variant} --start {start} "
-                    f"--climb {args.climb} --climb-seed {args.climb_seed} --robust-n {args.robust_n}")
+                    f"--climb {args.climb} --climb-seed {args.climb_seed} --batch {batch} --robust-n {args.robust_n}"
+                    f" --objective {args.objective}")
             with open(f"{args.out_dir}/{name}.toml", "w") as fh:
                 fh.write(to_toml(d, note))
             print("wrote", f"{args.out_dir}/{name}.toml")
