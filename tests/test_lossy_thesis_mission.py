@@ -76,8 +76,9 @@ def test_the_whole_thesis_mission_through_30_percent_loss_each_way(tmp_path):
     assert record.succeeded, record.outcome
     assert record.links == []  # nobody declared lost
     # the thesis's decisions, as without loss: all three after the first fault, UAV1 dropped after the second
+    story = "\n".join(f"{e['t_s'] or 0:.1f} {e['text']}" for e in record.events if "reached item" not in e["text"])
     assert [(p["reason"], p["team"]) for p in record.plans] == [("initial", [1, 2, 3]), ("fault", [1, 2, 3]),
-                                                                ("fault", [2, 3])]
+                                                                ("fault", [2, 3])], story
     planner = RendezvousPlanner(scenario, method="exact")
     for p in record.plans:  # each decision is the planner's on the situation it was made from
         states = [VehicleState(s["id"], tuple(s["position_km"]), s["v_min_mps"], s["v_max_mps"])
