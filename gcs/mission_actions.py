@@ -22,7 +22,7 @@ from gcs.autopilot import FlightMode
 from gcs.listeners import News
 from planner.rendezvous import PlanReason
 
-__all__ = ["UploadPurpose", "UploadMissions", "StartBy", "start_by", "StartMissions", "ChangeSpeed", "SetSpeedup", "Announce", "Finish",
+__all__ = ["UploadPurpose", "UploadMissions", "StartBy", "start_by", "join_by", "completes_on_upload", "StartMissions", "ChangeSpeed", "SetSpeedup", "Announce", "Finish",
            "Action", "UploadsDone", "MissionsStarted", "SpeedChanged", "Outcome", "ReplanRequest"]
 
 
@@ -52,26 +52,42 @@ class StartBy(enum.Enum):
     SET_CURRENT_AND_START = "MAV_CMD_DO_SET_MISSION_CURRENT + MAV_CMD_MISSION_START"
 
 
-def start_by(s, all_of_them: bool) -> StartBy | None:
-    """How a vehicle (its :class:`gcs.fleet_snapshot.VehicleSnapshot`) begins a new mission at
-    its first item. One flying AUTO switches to a new mission on acceptance, at the first item,
-    unless its autopilot keeps the current index (then it is set); one that is not flying it
-    (holding, mission complete) is started; ``all_of_them``: the initial start, every vehicle
-    begins. None: nothing to do."""
+def completes_on_upload(s, items: int | None) -> bool:
+    """Whether a vehicle (its :class:`gcs.fleet_snapshot.VehicleSnapshot`) flying AUTO completes
+    its mission on taking a new one of ``items`` plan items: its autopilot keeps the current
+    index across uploads (ArduPilot) and that index, as last reported, is at or past the new
+    mission's last item (one more may have been reached while the mission uploaded). ArduPlane
+    then ends the mission and switches to RTL ("Mission complete, changing mode to RTL"), and a
+    DO_SET_MISSION_CURRENT alone leaves it there: such a vehicle is set, then started again."""
+    return (s is not None and s.keeps_index_on_upload and items is not None and s.mission_seq is not None
+            and s.mission_seq >= items - 1)
+
+
+def _flying_it(s, items: int | None) -> bool:
+    return (s is not None and s.mode == FlightMode.AUTO and s.mission_active is not False
+            and not completes_on_upload(s, items))
+
+
+def start_by(s, all_of_them: bool, items: int | None = None) -> StartBy | None:
+    """How a vehicle (its :class:`gcs.fleet_snapshot.VehicleSnapshot`) begins a new mission (of
+    ``items`` plan items, where known) at its first item. One flying AUTO switches to a new
+    mission on acceptance, at the first item, unless its autopilot keeps the current index (then
+    it is set); one that is not flying it (holding, mission complete, or completing it on
+    acceptance: :func:`completes_on_upload`) is started; ``all_of_them``: the initial start,
+    every vehicle begins. None: nothing to do."""
     keeps = s is not None and s.keeps_index_on_upload
-    if s is not None and s.mode == FlightMode.AUTO and s.mission_active is not False:
+    if _flying_it(s, items):
         return StartBy.SET_CURRENT if keeps or all_of_them else None
-    if all_of_them or (s is not None and s.mission_active is False):
+    if all_of_them or (s is not None and (s.mission_active is False or completes_on_upload(s, items))):
         return StartBy.SET_CURRENT_AND_START if keeps else StartBy.MISSION_START
     return None
 
 
-def join_by(s) -> StartBy:
-    """How a vehicle begins a new mission past its first item: flying AUTO, that item is set
-    current; otherwise it is set, then the mission started."""
-    if s is not None and s.mode == FlightMode.AUTO and s.mission_active is not False:
-        return StartBy.SET_CURRENT
-    return StartBy.SET_CURRENT_AND_START
+def join_by(s, items: int | None = None) -> StartBy:
+    """How a vehicle begins a new mission (of ``items`` plan items) past its first item: flying
+    AUTO, that item is set current; otherwise (or completing its mission on acceptance) it is
+    set, then the mission started."""
+    return StartBy.SET_CURRENT if _flying_it(s, items) else StartBy.SET_CURRENT_AND_START
 
 
 @dataclass(frozen=True)

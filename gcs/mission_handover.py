@@ -61,9 +61,12 @@ class MissionHandover:
             return None
         return core.strike.joins((sysid,), snap).get(sysid, FIRST_WP_SEQ)
 
-    def starts(self, sysids, snap: FleetSnapshot, *, all_of_them: bool) -> tuple:
-        """How each vehicle begins its new mission (:func:`gcs.mission_actions.start_by`)."""
-        out = ((s, act.start_by(snap.get(self.core.by_sysid[s].id), all_of_them)) for s in sysids)
+    def starts(self, sysids, snap: FleetSnapshot, *, all_of_them: bool, missions=None) -> tuple:
+        """How each vehicle begins its new mission (:func:`gcs.mission_actions.start_by`);
+        ``missions``: the new missions by system id (their lengths: one a vehicle completes on
+        acceptance is started again)."""
+        out = ((s, act.start_by(snap.get(self.core.by_sysid[s].id), all_of_them, _items(missions, s)))
+               for s in sysids)
         return tuple((s, by) for s, by in out if by is not None)
 
     # ------------------------------------------------------------------ one vehicle took its mission
@@ -80,17 +83,18 @@ class MissionHandover:
         core.record.missions[core.by_sysid[ev.sysid].id] = [item_row(it) for it in req.missions[ev.sysid]]
         core.strike.adopt((ev.sysid,))
         core.faults.plan_speeds_commanded((ev.sysid,), snap, None)
-        self._begin((ev.sysid,), snap)
+        self._begin((ev.sysid,), snap, req.missions)
 
-    def _begin(self, sysids, snap: FleetSnapshot) -> None:
-        """Start what these vehicles took: at their first items, or past those a strike vehicle
-        flew by while its mission uploaded (:meth:`gcs.strike_phase.StrikeFlight.joins`)."""
+    def _begin(self, sysids, snap: FleetSnapshot, missions) -> None:
+        """Start what these vehicles took (``missions``, by system id): at their first items, or
+        past those a strike vehicle flew by while its mission uploaded
+        (:meth:`gcs.strike_phase.StrikeFlight.joins`)."""
         core = self.core
-        starts = dict(self.starts(sysids, snap, all_of_them=False))
+        starts = dict(self.starts(sysids, snap, all_of_them=False, missions=missions))
         at = core.strike.joins(sysids, snap)  # passed its first waypoints while the mission uploaded
         for s in sysids:
             if s in at:
-                starts[s] = act.join_by(snap.get(core.by_sysid[s].id))
+                starts[s] = act.join_by(snap.get(core.by_sysid[s].id), _items(missions, s))
             elif starts.get(s) in (act.StartBy.SET_CURRENT, act.StartBy.SET_CURRENT_AND_START) and \
                     core.by_sysid[s].phase == Phase.STRIKE:
                 # its first waypoint, not the speed item before it (the plan's speed went at once):
@@ -115,7 +119,8 @@ class MissionHandover:
             if ev.failed:
                 core._finish(False, "the initial missions could not be uploaded to every vehicle")
             else:
-                core.emit(act.StartMissions(self.starts(req.missions, snap, all_of_them=True), mission_zero=True))
+                core.emit(act.StartMissions(self.starts(req.missions, snap, all_of_them=True, missions=req.missions),
+                                            mission_zero=True))
             return
         if req.purpose == act.UploadPurpose.STRIKE:
             self._strike_replanned(ev, begun, snap, now)
@@ -124,7 +129,7 @@ class MissionHandover:
             m = core.by_sysid[sysid]
             if req.purpose == act.UploadPurpose.SURVEY and m.phase == Phase.SURVEY:
                 m.phase = Phase.STANDBY
-        starts = self.starts(ev.took, snap, all_of_them=False)
+        starts = self.starts(ev.took, snap, all_of_them=False, missions=req.missions)
         if starts:
             core.emit(act.StartMissions(starts))
         if req.purpose == act.UploadPurpose.SURVEY:
@@ -171,7 +176,7 @@ class MissionHandover:
         if core.fault_seen_at_s is not None:  # fault PARAM_VALUE -> all new missions acknowledged
             core.record.fault_latency_ms.append(1000.0 * (now - core.fault_seen_at_s))
             core.fault_seen_at_s = None
-        self._begin([s for s in ev.took if s not in begun], snap)
+        self._begin([s for s in ev.took if s not in begun], snap, ev.request.missions)
 
     # ------------------------------------------------------------------ the starts done
 
@@ -195,3 +200,8 @@ class MissionHandover:
             elif ev.request.attempt == 1:
                 core.say("missions uploaded, verified and started", 0.0)
         core.faults.plan_speeds_commanded(ev.request.sysids, snap, 0.0 if ev.request.mission_zero else None)
+
+
+def _items(missions, sysid: int) -> int | None:
+    """The plan items of a vehicle's new mission (None: not known)."""
+    return None if missions is None or sysid not in missions else len(missions[sysid])

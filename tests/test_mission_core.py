@@ -541,6 +541,24 @@ def test_an_arrival_whose_report_was_lost_is_dated_by_the_track_not_by_when_it_w
     assert core.record.arrivals[2] == pytest.approx(481.5)
 
 
+def test_an_arrival_seen_before_any_position_past_the_target_is_dated_by_flying_on():
+    """The target's report lost, its MISSION_CURRENT came in before any position past the target:
+    the track ends 0.34 km short of it (138 m/s, every 2 s). The arrival is the track flown on
+    to the target, not its last sample (2.5 s early: a CI run's arrival spread of 2.15 s)."""
+    core, fleet, _ = started_core()
+    m = core.members[3]
+    tgt = np.asarray(m.waypoints_km[-1])
+    u = np.array([0.6, -0.8])
+    t_pass, now = 624.3, 50.0
+    for k, t in enumerate(np.arange(611.8, 622.0, 2.0)):  # the last at 621.8 s
+        fleet.t_s = float(t)
+        fleet.pos[3] = tuple(tgt + u * 0.138 * (t - t_pass))
+        core.poll(fleet.snap(now + 0.2 * k), now + 0.2 * k)
+    late = MissionItemReached(m.sysid, m.last_wp_seq, m.last_wp_seq + 1, 624.9, None, now + 2.0, inferred=True)
+    core.handle(late, fleet.snap(now + 2.0), now + 2.0)
+    assert core.record.arrivals[3] == pytest.approx(t_pass, abs=0.05)
+
+
 def test_strike_with_every_vehicle_lost_is_a_failed_strike():
     core, fleet, _ = started_core(MissionConfig(survey=True))
     fly_to(fleet, core, 60.0)
@@ -609,6 +627,34 @@ def test_missions_begin_as_the_autopilot_documents():
         act.StartBy.SET_CURRENT_AND_START}
     # an autopilot that switches on acceptance, flying its mission: nothing to do
     assert core.handover.starts(up.missions, snap, all_of_them=False) == ()
+
+
+def test_a_vehicle_that_completes_its_mission_on_taking_a_shorter_one_is_started_again():
+    """ArduPlane keeps its current index across an upload: flying AUTO at an index the new mission
+    does not reach, it ends the mission on acceptance and switches to RTL, where a set-current
+    alone leaves it (tests/test_sim_vehicle.py shows the simulator doing so): it is set, then
+    started. At an index the new mission has (before its last item), a set-current is enough."""
+    from gcs.autopilot import FlightMode
+
+    core, fleet, up = started_core()
+    snap = fleet.snap(1.0)
+    n = {s: len(items) for s, items in up.missions.items()}
+
+    def at(seq_of):
+        return FleetSnapshot(1.0, {vid: dataclasses.replace(s, mode=FlightMode.AUTO, keeps_index_on_upload=True,
+                                                            mission_active=True, mission_seq=seq_of(n[s.sysid]))
+                                   for vid, s in snap.vehicles.items()})
+
+    for seq_of, by in ((lambda k: 1, act.StartBy.SET_CURRENT), (lambda k: k - 2, act.StartBy.SET_CURRENT),
+                       (lambda k: k - 1, act.StartBy.SET_CURRENT_AND_START),
+                       (lambda k: k + 4, act.StartBy.SET_CURRENT_AND_START)):
+        got = core.handover.starts(up.missions, at(seq_of), all_of_them=False, missions=up.missions)
+        assert got == tuple((s, by) for s in up.missions), (seq_of(10), got)
+        assert {act.join_by(v, n[v.sysid]) for v in at(seq_of).vehicles.values()} == {by}
+    # an autopilot that switches to the new mission on acceptance (PX4): nothing to do, whatever its index
+    switches = FleetSnapshot(1.0, {vid: dataclasses.replace(v, keeps_index_on_upload=False)
+                                   for vid, v in at(lambda k: k + 4).vehicles.items()})
+    assert core.handover.starts(up.missions, switches, all_of_them=False, missions=up.missions) == ()
 
 
 def test_a_fault_no_vehicle_reports_is_detected_from_its_telemetry_and_replanned():

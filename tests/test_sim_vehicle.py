@@ -227,6 +227,23 @@ def test_upload_in_auto_keeps_the_current_index():
     assert result(v, command(M.MAV_CMD_DO_SET_MISSION_CURRENT, 9)) == M.MAV_RESULT_DENIED
 
 
+def test_upload_in_auto_past_the_new_missions_end_completes_it_until_set_and_started():
+    """A shorter mission taken in AUTO at an index it does not have: the mission completes and
+    the vehicle flies RTL, as ArduPlane does; DO_SET_MISSION_CURRENT leaves it there (the mission
+    stopped at that item); MISSION_START resumes AUTO at the item set."""
+    v, fleet = vehicle()
+    v.load_mission([HOME, wp(1, 45.02), wp(2, 45.04), wp(3, 45.06), wp(4, 45.08)])
+    v.start_mission(0, Instant(0.0, 0.0))
+    msgs, st = fly(v, fleet, 60.0)
+    assert v.nav.current_seq == 4 and v.nav_mode is PlaneMode.AUTO
+    v.load_mission([HOME, wp(1, 45.07), wp(2, 45.09)], st.t_s)
+    assert v.nav_mode is PlaneMode.RTL
+    assert result(v, command(M.MAV_CMD_DO_SET_MISSION_CURRENT, 1), st.t_s) == M.MAV_RESULT_ACCEPTED
+    assert v.nav_mode is PlaneMode.RTL and v.nav.current_seq == 1
+    assert result(v, command(M.MAV_CMD_MISSION_START), st.t_s) == M.MAV_RESULT_ACCEPTED
+    assert v.nav_mode is PlaneMode.AUTO and v.nav.current_seq == 1
+
+
 def test_reposition_needs_command_int_and_flies_guided():
     v, fleet = vehicle()
     assert result(v, command(M.MAV_CMD_DO_REPOSITION, -1, M.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0, 0, 45.1, -75.0,
