@@ -138,9 +138,12 @@ PASSING_MAX_KM = 0.5
 def passing_time_s(track, point_km, until_s: float, samples: int = 30) -> float | None:
     """Mission time a vehicle passed closest to ``point_km``, from its last ``samples`` track
     points (t, x_km, y_km) up to ``until_s``: the closest approach of the track's segments, each
-    flown at constant speed. For a waypoint whose MISSION_ITEM_REACHED was lost (the instant the
-    next MISSION_CURRENT showed it is later, by the telemetry's period or more); None when the
-    track has no segment, or passes further than PASSING_MAX_KM."""
+    flown at constant speed; a point ahead of the track's last point (the vehicle reached it
+    after its last sample, and no later one is in yet) by the last segment flown on, at most
+    PASSING_MAX_KM further, and not later than ``until_s``. For a waypoint whose
+    MISSION_ITEM_REACHED was lost (the instant the next MISSION_CURRENT showed it is later, by the
+    telemetry's period or more); None when the track has no segment, or passes further than
+    PASSING_MAX_KM."""
     a = np.asarray([p for p in track if p[0] <= until_s][-samples:], dtype=float).reshape(-1, 3)
     if len(a) < 2:
         return None
@@ -150,6 +153,12 @@ def passing_time_s(track, point_km, until_s: float, samples: int = 30) -> float 
     f = np.clip(np.einsum("ij,ij->i", q - p0, seg) / np.maximum(np.einsum("ij,ij->i", seg, seg), 1e-12), 0.0, 1.0)
     d = np.hypot(*(p0 + f[:, None] * seg - q).T)
     k = int(np.argmin(d))
+    if k == len(seg) - 1 and f[k] >= 1.0:  # ahead of the last point: flown on along the last segment
+        length, r = float(np.hypot(*seg[k])), q - xy[-1]
+        ahead = float(r @ seg[k]) / max(length, 1e-12)
+        beside = abs(float(seg[k][0] * r[1] - seg[k][1] * r[0])) / max(length, 1e-12)
+        if 0.0 < ahead <= PASSING_MAX_KM and beside <= PASSING_MAX_KM and length > 0.0:
+            return min(float(t[-1] + ahead / length * (t[-1] - t[-2])), float(until_s))
     if d[k] > PASSING_MAX_KM:
         return None
     return float(t[k] + f[k] * (t[k + 1] - t[k]))

@@ -213,7 +213,10 @@ class MissionCore:
         at_target = m.phase == Phase.STRIKE and m.last_wp_seq is not None and ev.seq == m.last_wp_seq
         if at_target and ev.inferred and t_s is not None and m.waypoints_km is not None and len(m.waypoints_km):
             # its report lost: it reached the target when its track passed it, not when that was seen
-            passed = passing_time_s(self.tracks[m.id], m.waypoints_km[-1], t_s)
+            track = self.tracks[m.id]
+            if s.position_km is not None and s.sample_t_s is not None and (not track or s.sample_t_s > track[-1][0]):
+                track = [*track, (s.sample_t_s, *s.position_km)]  # its latest position, between track samples
+            passed = passing_time_s(track, m.waypoints_km[-1], t_s)
             t_s = t_s if passed is None else min(passed, t_s)
         elif ev.position is not None and ev.position.xy_km is not None and t_s is not None:
             self.tracks[m.id].append((t_s, *ev.position.xy_km))

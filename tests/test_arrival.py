@@ -145,3 +145,22 @@ def test_passing_time_is_the_tracks_closest_approach():
     assert passing_time_s(track, (0.0, 0.0), until_s=480.0) is None  # 0.8 km short of it
     assert passing_time_s(track, (0.0, 5.0), until_s=490.1) is None  # never near it
     assert passing_time_s(track[:1], (0.0, 0.0), until_s=490.1) is None
+
+
+def test_a_point_reached_after_the_tracks_last_sample_is_dated_by_flying_on():
+    """The arrival seen (its MISSION_CURRENT) before any position past the target came in: the
+    track's last sample is 0.27 km short of it at 138 m/s. The instant is the last segment flown
+    on (2 s after the sample), not the sample's; never later than the instant it was seen; and
+    a point well beside the way it flies, or far ahead, is not dated from the track."""
+    from gcs.arrival import passing_time_s
+
+    v_kms, t_pass = 0.138, 624.3
+    t = np.arange(600.3, 623.0, 2.0)  # samples to 622.3 s
+    heading = np.array([0.35, -0.94]) / np.hypot(0.35, -0.94)
+    target = np.array([57.9, 5.1])
+    track = [(ti, *(target + (ti - t_pass) * v_kms * heading)) for ti in t]
+    assert passing_time_s(track, target, until_s=625.0) == pytest.approx(t_pass, abs=0.01)
+    assert passing_time_s(track, target, until_s=623.5) == pytest.approx(623.5)  # seen there by then
+    aside = target + 0.8 * np.array([0.94, 0.35])  # 0.8 km to the side of its way
+    assert passing_time_s(track, aside, until_s=625.0) is None
+    assert passing_time_s(track, target + 2.0 * heading, until_s=640.0) is None  # 2 km further on: not from this
