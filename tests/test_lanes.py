@@ -113,7 +113,7 @@ def test_balanced_rectangle_matches_closed_form_and_general_solver(monkeypatch):
     same = Polygon([(0, 0), (30, 0), (60, 0), (60, 10), (0, 10)])
     assert lanes.balanced_cuts(same, v_kmph, sr_km) == pytest.approx(cuts)
     # The generic solver (bisection on the finishing time) must land on the same closed form.
-    monkeypatch.setattr(lanes, "_is_box", lambda aligned: False)
+    monkeypatch.setattr("planner.lanes_division._is_box", lambda aligned: False)  # balanced_cuts lives there
     generic = lanes.balanced_cuts(aligned, v_kmph, sr_km)
     assert np.allclose(generic, cuts, atol=1e-8)
 
