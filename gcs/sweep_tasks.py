@@ -11,7 +11,8 @@ Failures no run can report itself -- its worker process died, or it never return
 into rows by whoever watches the tasks (:mod:`gcs.sweep_dask`) with :func:`failed_row`. For
 that, each thread that runs a run says which (:func:`running`: the task's tag, the index, how
 long it has run), and :func:`run_index` with ``alarm_s`` (the main thread of this process only:
-``--workers 0``) ends a run that takes longer with :class:`RunTimeout`.
+``--workers 0``) ends a run that takes longer with :class:`RunTimeout`, by :func:`alarm` (a
+SIGALRM time limit on a block, which nests; the tests limit a whole sweep with it too).
 """
 
 from __future__ import annotations
@@ -19,13 +20,13 @@ from __future__ import annotations
 import signal
 import threading
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from typing import Iterable, Iterator
 
 from gcs.sweep_columns import COLUMNS, coerce, schema
 from gcs.sweep_kinds import ROWS
 
-__all__ = ["run_index", "run_batch", "failed_row", "running", "RunTimeout"]
+__all__ = ["run_index", "run_batch", "failed_row", "running", "RunTimeout", "alarm"]
 
 _RUNNING: dict[int, tuple[str, int, float]] = {}  # thread id -> (task tag, index, time.monotonic() at its start)
 _RUNNING_LOCK = threading.Lock()
@@ -55,22 +56,45 @@ def _announced(tag: str, index: int) -> Iterator[None]:
 
 
 @contextmanager
-def _alarm(seconds: float | None) -> Iterator[None]:
-    """RunTimeout after ``seconds`` (None: never); the main thread only (a POSIX interval timer)."""
-    if seconds is None:
-        yield
-        return
+def alarm(seconds: float, error: BaseException) -> Iterator[None]:
+    """Raise ``error`` in the block if it is still running after ``seconds`` (> 0).
+
+    The main thread only (a POSIX real-time interval timer, SIGALRM). Alarms nest: one already set
+    when the block starts still rings at its own time, with its own handler (called from ours),
+    and when the block ends its handler is back and its timer set for what is left of it."""
+    if not seconds > 0:
+        raise ValueError(f"alarm: expected a time above 0 s, got {seconds}")
+    start = time.monotonic()
+    outer_left_s, outer_every_s = signal.getitimer(signal.ITIMER_REAL)  # (0, 0): no alarm set
+    outer_first = 0.0 < outer_left_s < seconds
+    outer_rang = False
 
     def ring(signum, frame):
-        raise RunTimeout(f"still running after {seconds:g} s")
+        nonlocal outer_first, outer_rang
+        if not outer_first:
+            raise error
+        outer_first, outer_rang = False, True  # the outer alarm's time: its handler, then ours
+        if callable(previous):
+            previous(signum, frame)
+        signal.setitimer(signal.ITIMER_REAL, max(seconds - (time.monotonic() - start), 1e-6))
 
     previous = signal.signal(signal.SIGALRM, ring)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    signal.setitimer(signal.ITIMER_REAL, outer_left_s if outer_first else seconds)
     try:
         yield
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
+        if outer_left_s > 0 and not outer_rang:
+            left_s = outer_left_s - (time.monotonic() - start)
+            signal.setitimer(signal.ITIMER_REAL, max(left_s, 1e-6), outer_every_s)
+        elif outer_rang and outer_every_s > 0:
+            signal.setitimer(signal.ITIMER_REAL, outer_every_s, outer_every_s)
+
+
+def _alarm(seconds: float | None):
+    """RunTimeout after ``seconds`` (None: never): :func:`alarm`."""
+    return nullcontext() if seconds is None else alarm(seconds, RunTimeout(f"still running after {seconds:g} s"))
 
 
 def _inputs_columns(study, values) -> dict:

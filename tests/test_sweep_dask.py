@@ -10,13 +10,11 @@ Clusters bind 127.0.0.1 and are closed by the test that starts them; studies are
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import time
 import tomllib
 from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
 
 import pytest
 from sweep_faulty_kind import CRASH, HANG, FaultyRollouts, faulty_rollout_row
@@ -25,6 +23,7 @@ from gcs.sweep_engine import SweepSettings, run_sweep
 from gcs.sweep_kinds import ROWS, _planner, rollout_row
 from gcs.sweep_options import RunKind
 from gcs.sweep_study import parse_study
+from gcs.sweep_tasks import alarm
 
 ROLLOUTS = '''name = "small-robustness"
 kind = "rollout"
@@ -64,19 +63,9 @@ class SweepHung(Exception):
     pass
 
 
-@contextmanager
 def deadline(seconds: float):
     """SweepHung in this (the main) thread if the block takes longer: a sweep that hangs fails."""
-    def ring(signum, frame):
-        raise SweepHung(f"the sweep took longer than {seconds:g} s")
-
-    previous = signal.signal(signal.SIGALRM, ring)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+    return alarm(seconds, SweepHung(f"the sweep took longer than {seconds:g} s"))
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,7 @@ import pytest
 from gcs.sweep_engine import SweepSettings, batches, run_sweep
 from gcs.sweep_results import META_FINGERPRINT, ResultsError, ResultsStore
 from gcs.sweep_study import parse_study
-from gcs.sweep_tasks import run_index
+from gcs.sweep_tasks import alarm, run_index
 
 ROLLOUTS = '''name = "small-robustness"
 kind = "rollout"
@@ -168,6 +168,38 @@ def test_rows_of_another_study_are_refused_unless_fresh(tmp_path):
     assert fresh.done() == set()
     table = in_process(a, tmp_path / "y.parquet").table
     assert table.schema.metadata[META_FINGERPRINT] == a.fingerprint().encode()
+
+
+class Outer(Exception):
+    pass
+
+
+class Inner(Exception):
+    pass
+
+
+def test_alarms_ring_in_their_blocks_and_nested_ones_keep_their_times_and_handlers():
+    handler, (left_s, every_s) = signal.getsignal(signal.SIGALRM), signal.getitimer(signal.ITIMER_REAL)
+    t0 = time.monotonic()
+    with pytest.raises(Outer, match="outer"), alarm(1.0, Outer("outer")):
+        with pytest.raises(Inner, match="inner"), alarm(0.6, Inner("inner")):
+            time.sleep(10)
+        inner_s = time.monotonic() - t0
+        time.sleep(10)
+    outer_s = time.monotonic() - t0  # restarted when the inner block ended, it would be 1.6 s
+    assert 0.6 <= inner_s < 0.95 and 1.0 <= outer_s < 1.5
+    t1 = time.monotonic()
+    with pytest.raises(Outer, match="outer"), alarm(0.3, Outer("outer")), alarm(10, Inner("inner")):
+        time.sleep(10)
+    assert 0.3 <= time.monotonic() - t1 < 0.8  # the outer one rings first, in the inner block
+    with pytest.raises(ValueError, match="above 0 s"), alarm(0, Inner("never")):
+        pass
+    after_s, after_every_s = signal.getitimer(signal.ITIMER_REAL)
+    assert signal.getsignal(signal.SIGALRM) == handler and after_every_s == every_s
+    if left_s == 0:  # no alarm was set (pytest-timeout sets one, by SIGALRM, unless it is off)
+        assert after_s == 0
+    else:  # still set, for what is left of it
+        assert abs(after_s - (left_s - (time.monotonic() - t0))) < 0.1
 
 
 def test_batches_cover_every_index_once():
