@@ -13,50 +13,18 @@ import os
 import subprocess
 import sys
 import time
-import tomllib
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 from sweep_faulty_kind import CRASH, HANG, FaultyRollouts, faulty_rollout_row
+from sweep_fixtures import ROLLOUTS, cluster, rows_of, study
 
 from gcs.sweep_engine import SweepSettings, run_sweep
 from gcs.sweep_kinds import ROWS, _planner, rollout_row
 from gcs.sweep_options import RunKind
-from gcs.sweep_study import parse_study
 from gcs.sweep_tasks import alarm
 
-ROLLOUTS = '''name = "small-robustness"
-kind = "rollout"
-scenario = "thesis"
-seed = 11
-draws = 6
-[run]
-start_jitter_km = 1.0
-fault_jitter_s = 5.0
-[[axis]]
-key = "kappa"
-values = [0.4, 0.6]
-[[axis]]
-key = "vehicle[1].base[0]"
-uniform = [-1.0, 1.0]
-relative = true
-'''
-TIMING = {"elapsed_s"}
 INPUTS = ("index", "draw", "kind", "in.weights.kappa", "in.vehicle[1].base[0]")
-
-
-def study(text=ROLLOUTS):
-    return parse_study(tomllib.loads(text), source="test")
-
-
-def rows_of(table):
-    return [{k: v for k, v in r.items() if k not in TIMING} for r in table.to_pylist()]
-
-
-def cluster(**kw):
-    from dask.distributed import LocalCluster
-
-    return LocalCluster(processes=True, host="127.0.0.1", dashboard_address=None, **kw)
 
 
 class SweepHung(Exception):

@@ -12,33 +12,16 @@ import signal
 import subprocess
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
+from sweep_fixtures import ROLLOUTS, cluster, rows_of, study
 
 from gcs.sweep_engine import SweepSettings, batches, run_sweep
 from gcs.sweep_results import META_FINGERPRINT, ResultsError, ResultsStore
-from gcs.sweep_study import parse_study
 from gcs.sweep_tasks import alarm, run_index
 
-ROLLOUTS = '''name = "small-robustness"
-kind = "rollout"
-scenario = "thesis"
-seed = 11
-draws = 6
-[run]
-start_jitter_km = 1.0
-fault_jitter_s = 5.0
-[[axis]]
-key = "kappa"
-values = [0.4, 0.6]
-[[axis]]
-key = "vehicle[1].base[0]"
-uniform = [-1.0, 1.0]
-relative = true
-'''
 SURVEYS = '''name = "small-ch4"
 kind = "surveil"
 [changes]
@@ -63,15 +46,6 @@ seed = 2
 key = "fault[0].value"
 uniform = [0.5, 1.4]
 '''
-ALWAYS_NONDETERMINISTIC = {"elapsed_s"}
-
-
-def study(text):
-    return parse_study(tomllib.loads(text), source="test")
-
-
-def rows_of(table):
-    return [{k: v for k, v in r.items() if k not in ALWAYS_NONDETERMINISTIC} for r in table.to_pylist()]
 
 
 def in_process(s, path):
@@ -95,17 +69,14 @@ def test_a_2_worker_local_cluster_gives_the_rows_of_a_1_worker_one_and_of_an_in_
 
 
 def test_an_existing_cluster_is_used_as_it_is(tmp_path):
-    from dask.distributed import LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+    with cluster(n_workers=2, threads_per_worker=1) as c:
         for text in (SURVEYS, MISSIONS):
             s = study(text)
             there = run_sweep(s, tmp_path / f"{s.name}-there.parquet",
-                              SweepSettings(scheduler=cluster.scheduler_address, progress=False))
-            assert there.complete and there.where == cluster.scheduler_address and there.workers == 2
+                              SweepSettings(scheduler=c.scheduler_address, progress=False))
+            assert there.complete and there.where == c.scheduler_address and there.workers == 2
             assert rows_of(there.table) == rows_of(in_process(s, tmp_path / f"{s.name}.parquet").table)
-        assert cluster.status.name == "running" and len(cluster.workers) == 2  # left as it was
+        assert c.status.name == "running" and len(c.workers) == 2  # left as it was
 
 
 def test_mission_rows_are_the_same_twice(tmp_path):
