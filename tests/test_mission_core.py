@@ -21,6 +21,7 @@ from gcs.mission_core import MissionCore
 from gcs.phases import Phase
 from gcs.telemetry_events import LimitsChanged, LinkLost, LinkRegained, MissionItemReached
 from gcs.vehicle_telemetry import Position, VehicleLimits
+from mission_core_helpers import first_leg_placer
 from planner.rendezvous import PlanReason, RendezvousPlanner, VehicleState
 from planner.scenario import load_scenario
 
@@ -380,14 +381,7 @@ def test_member_behind_schedule_moves_the_arrival_or_replans():
     core, fleet, _ = started_core()
     _members_on_course(core, fleet, 50.0)
     planned = core.strike.arrival_t_s
-    m1 = core.members[1]
-    wp = np.asarray(m1.waypoints_km)
-    back = (wp[0] - wp[1]) / np.hypot(*(wp[0] - wp[1]))  # backwards along its first leg
-
-    def push(extra_s):  # UAV1 so far back that even at v_max it arrives extra_s after `planned`
-        early0, _, _ = arrival_bounds(tuple(wp[0]), m1.waypoints_km, 1, fleet.psi[1], 50.0, V_MIN, V_MAX)
-        fleet.pos[1] = tuple(wp[0] + back * ((planned + extra_s - early0) * V_MAX / 1000))
-        return arrival_bounds(fleet.pos[1], m1.waypoints_km, 1, fleet.psi[1], 50.0, V_MIN, V_MAX)[0]
+    push = first_leg_placer(core, fleet, 1, planned, 50.0)  # UAV1 so far back that at v_max it is extra_s late
 
     early = push(2.0)
     assert early == pytest.approx(planned + 2.0, abs=1e-6)
@@ -411,19 +405,10 @@ def test_an_arrival_moved_later_for_a_member_at_v_max_comes_back_when_it_can_mak
     """The member that set a later time (its earliest at v_max, turns included) is found able to
     make an earlier one (an estimate made mid-turn counted a whole turn): the team's time comes
     back to its new earliest, but never before the plan's own time."""
-    from gcs.arrival import arrival_bounds
-
     core, fleet, _ = started_core()
     _members_on_course(core, fleet, 50.0)
     planned = core.strike.arrival_t_s
-    m1 = core.members[1]
-    wp = np.asarray(m1.waypoints_km)
-    back = (wp[0] - wp[1]) / np.hypot(*(wp[0] - wp[1]))
-
-    def place(extra_s):  # UAV1 on its first leg's line: at v_max it arrives extra_s after `planned`
-        early0, _, _ = arrival_bounds(tuple(wp[0]), m1.waypoints_km, 1, fleet.psi[1], 50.0, V_MIN, V_MAX)
-        fleet.pos[1] = tuple(wp[0] + back * ((planned + extra_s - early0) * V_MAX / 1000))
-        return arrival_bounds(fleet.pos[1], m1.waypoints_km, 1, fleet.psi[1], 50.0, V_MIN, V_MAX)[0]
+    place = first_leg_placer(core, fleet, 1, planned, 50.0)  # UAV1 on its first leg: at v_max extra_s late
 
     late = place(2.5)
     core.poll(fleet.snap(5.0), 5.0)
@@ -557,6 +542,27 @@ def test_an_arrival_seen_before_any_position_past_the_target_is_dated_by_flying_
     late = MissionItemReached(m.sysid, m.last_wp_seq, m.last_wp_seq + 1, 624.9, None, now + 2.0, inferred=True)
     core.handle(late, fleet.snap(now + 2.0), now + 2.0)
     assert core.record.arrivals[3] == pytest.approx(t_pass, abs=0.05)
+
+
+def test_an_arrival_report_without_its_stamp_is_dated_by_the_track_not_by_the_latest_time_known():
+    """The target's MISSION_ITEM_REACHED came, its SYSTEM_TIME and GLOBAL_POSITION_INT lost: it
+    carries the latest time known before it (the last position, 0.26 km short at 220 m/s). The
+    arrival is the track flown on to the target (1.2 s later), not before that latest time, and
+    not after the vehicle's clock now."""
+    core, fleet, _ = started_core()
+    m = core.members[2]
+    tgt = np.asarray(m.waypoints_km[-1])
+    u = np.array([0.34, -0.94]) / np.hypot(0.34, -0.94)
+    t_pass, now = 491.7, 50.0
+    for k, t in enumerate(np.arange(480.5, 491.0, 2.0)):  # the last at 490.5 s
+        fleet.t_s = float(t)
+        fleet.pos[2] = tuple(tgt + u * 0.215 * (t - t_pass))
+        core.poll(fleet.snap(now + 0.1 * k), now + 0.1 * k)
+    snap = fleet.snap(now + 1.0)
+    snap = FleetSnapshot(snap.now, {**snap.vehicles, 2: dataclasses.replace(snap.vehicles[2], boot_now_s=492.3)})
+    bare = MissionItemReached(m.sysid, m.last_wp_seq, m.last_wp_seq + 1, 490.5, None, now + 1.0, stamped=False)
+    core.handle(bare, snap, now + 1.0)
+    assert core.record.arrivals[2] == pytest.approx(t_pass, abs=0.05)
 
 
 def test_strike_with_every_vehicle_lost_is_a_failed_strike():

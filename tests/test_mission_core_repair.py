@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import json
 
-import numpy as np
 import pytest
 
 from gcs import mission_actions as act
@@ -18,8 +17,9 @@ from gcs.listeners import EventLogged, PlanMade
 from gcs.phases import Phase
 from gcs.report import MissionRecord
 from gcs.strike_phase import ARRIVAL_MOVE_LOGGED_S
+from mission_core_helpers import first_leg_placer
 from planner.rendezvous import PlanReason, RendezvousPlanner, VehicleState
-from test_mission_core import SCENARIO, V_MAX, V_MIN, _arrive_all, _members_on_course, fly_to, news, of, started_core
+from test_mission_core import SCENARIO, V_MAX, _arrive_all, _members_on_course, fly_to, news, of, started_core
 
 
 def texts(out):
@@ -105,17 +105,10 @@ def test_a_repair_after_a_member_reached_the_target_does_not_bring_a_dropped_veh
 
 
 def test_the_strike_end_logs_the_arrival_time_flown_moves_under_a_second_included():
-    from gcs.arrival import arrival_bounds
-
     core, fleet, _ = started_core()
     _members_on_course(core, fleet, 50.0)
     planned = core.strike.arrival_t_s
-    m1 = core.members[1]
-    wp = np.asarray(m1.waypoints_km)
-    back = (wp[0] - wp[1]) / np.hypot(*(wp[0] - wp[1]))
-    early0, _, _ = arrival_bounds(tuple(wp[0]), m1.waypoints_km, 1, fleet.psi[1], 50.0, V_MIN, V_MAX)
-    fleet.pos[1] = tuple(wp[0] + back * ((planned + 0.6 - early0) * V_MAX / 1000))  # 0.6 s late at v_max
-    early = arrival_bounds(fleet.pos[1], m1.waypoints_km, 1, fleet.psi[1], 50.0, V_MIN, V_MAX)[0]
+    early = first_leg_placer(core, fleet, 1, planned, 50.0)(0.6)  # UAV1 0.6 s late at v_max
     assert 0.05 < early - planned < ARRIVAL_MOVE_LOGGED_S
     out = core.poll(fleet.snap(5.0), 5.0)
     assert core.strike.arrival_t_s == pytest.approx(early)
