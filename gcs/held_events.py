@@ -56,9 +56,14 @@ class HeldEvents:
         return bool(self.events) and now - self.since_s >= hold_s
 
     def release(self, latest_time_boot_s: float | None, position) -> list:
-        """The events, stamped with the group's instant (else ``latest_time_boot_s``) and ``position``."""
-        t = self.time_boot_s if self.time_boot_s is not None else latest_time_boot_s
-        out = [cls(**fields, time_boot_s=t, position=position) for cls, fields in self.events]
+        """The events, stamped with the group's instant (else ``latest_time_boot_s``, and
+        ``stamped=False`` for an event class that has that field) and ``position``."""
+        stamped = self.time_boot_s is not None
+        t = self.time_boot_s if stamped else latest_time_boot_s
+        unstamped = {} if stamped else {"stamped": False}
+        out = [cls(**fields, time_boot_s=t, position=position,
+                   **({} if "stamped" not in getattr(cls, "__dataclass_fields__", {}) else unstamped))
+               for cls, fields in self.events]
         self.events = []
         self.time_boot_s = None
         return out

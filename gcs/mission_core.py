@@ -211,14 +211,10 @@ class MissionCore:
         s = snap.get(m.id)
         t_s = None if s is None else s.mission_time_at(ev.time_boot_s)
         at_target = m.phase == Phase.STRIKE and m.last_wp_seq is not None and ev.seq == m.last_wp_seq
-        if at_target and ev.inferred and t_s is not None and m.waypoints_km is not None and len(m.waypoints_km):
-            # its report lost: it reached the target when its track passed it, not when that was seen
-            track = self.tracks[m.id]
-            if s.position_km is not None and s.sample_t_s is not None and (not track or s.sample_t_s > track[-1][0]):
-                track = [*track, (s.sample_t_s, *s.position_km)]  # its latest position, between track samples
-            passed = passing_time_s(track, m.waypoints_km[-1], t_s)
-            t_s = t_s if passed is None else min(passed, t_s)
-        elif ev.position is not None and ev.position.xy_km is not None and t_s is not None:
+        if at_target and (ev.inferred or not ev.stamped) and t_s is not None and m.waypoints_km is not None \
+                and len(m.waypoints_km):
+            t_s = self._passed_target(m, s, ev, t_s)
+        elif ev.stamped and ev.position is not None and ev.position.xy_km is not None and t_s is not None:
             self.tracks[m.id].append((t_s, *ev.position.xy_km))
         if at_target and t_s is not None:
             m.phase = Phase.ARRIVED
@@ -235,6 +231,20 @@ class MissionCore:
             self.record.survey_done(m.id, t_s)
             self.say(f"UAV{m.id} finished its surveillance lanes", t_s)
             self._check_phase_end(snap)
+
+    def _passed_target(self, m: Member, s, ev: MissionItemReached, t_s: float) -> float:
+        """When a vehicle whose arrival report was lost (told from MISSION_CURRENT: seen by
+        ``t_s``) or came without its stamp (after ``t_s``, the latest time known before it, by
+        now) reached the target: when its track passed it, with its latest position."""
+        track = self.tracks[m.id]
+        if s.position_km is not None and s.sample_t_s is not None and (not track or s.sample_t_s > track[-1][0]):
+            track = [*track, (s.sample_t_s, *s.position_km)]  # its latest position, between track samples
+        if ev.inferred:
+            passed = passing_time_s(track, m.waypoints_km[-1], t_s)
+            return t_s if passed is None else min(passed, t_s)
+        until = s.mission_time_s
+        passed = passing_time_s(track, m.waypoints_km[-1], t_s if until is None else max(until, t_s))
+        return t_s if passed is None else max(passed, t_s)
 
     def _on_limits(self, m: Member, ev: LimitsChanged, snap: FleetSnapshot, now: float) -> None:
         self.faults.on_limits(m, ev, snap, now)

@@ -81,6 +81,7 @@ class MissionItemReached:
     position: Position | None
     at_s: float
     inferred: bool = False  # told from MISSION_CURRENT (the report was lost): time_boot_s is when that was seen
+    stamped: bool = True  # False: its stamp was lost (gcs.held_events): time_boot_s is the latest known before it
 
 
 @dataclass(frozen=True)

@@ -38,3 +38,19 @@ def test_a_group_never_stamped_takes_the_latest_time_and_is_overdue_after_the_ho
     assert h.release(7.25, None) == [Ev("reached", 3.0, 7.25, None)]
     h.hold(Ev, 9.0, name="next")
     assert not h.overdue(9.2, 0.5)  # the hold counts from the new group's first event
+
+
+def test_an_event_released_without_its_stamp_says_so_where_it_can():
+    """An event class with a ``stamped`` field (MissionItemReached) is told when its group came
+    unstamped (its time is then the latest known before it); stamped, it keeps the default."""
+    from gcs.telemetry_events import MissionItemReached
+
+    h = HeldEvents()
+    h.hold(MissionItemReached, 3.0, sysid=1, seq=4, raw_seq=5)
+    h.hold(Ev, 3.0, name="text")  # a class without the field: as before
+    (reached, text) = h.release(7.25, None)
+    assert reached.stamped is False and reached.time_boot_s == 7.25 and text == Ev("text", 3.0, 7.25, None)
+    h.hold(MissionItemReached, 8.0, sysid=1, seq=5, raw_seq=6)
+    h.stamp(8.5)
+    (reached,) = h.release(9.0, None)
+    assert reached.stamped is True and reached.time_boot_s == 8.5

@@ -559,7 +559,7 @@ def test_an_arrival_report_without_its_stamp_is_dated_by_the_track_not_by_the_la
         fleet.pos[2] = tuple(tgt + u * 0.215 * (t - t_pass))
         core.poll(fleet.snap(now + 0.1 * k), now + 0.1 * k)
     snap = fleet.snap(now + 1.0)
-    snap = FleetSnapshot(snap.now, {**snap.vehicles, 2: dataclasses.replace(snap.vehicles[2], boot_now_s=492.3)})
+    snap = FleetSnapshot(snap.wall_s, {**snap.vehicles, 2: dataclasses.replace(snap.vehicles[2], boot_now_s=492.3)})
     bare = MissionItemReached(m.sysid, m.last_wp_seq, m.last_wp_seq + 1, 490.5, None, now + 1.0, stamped=False)
     core.handle(bare, snap, now + 1.0)
     assert core.record.arrivals[2] == pytest.approx(t_pass, abs=0.05)
