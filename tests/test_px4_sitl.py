@@ -36,7 +36,7 @@ from px4_sitl import px4_dir, start_fleet, stop_fleet
 pytestmark = pytest.mark.skipif(px4_dir() is None, reason="UAVCOORD_PX4_DIR does not name a PX4 SITL folder")
 
 SPEED_FACTOR = 3.0  # PX4 times a mission transfer out after 5 s of its clock: 1.7 s of wall time at 3x
-WALL_LIMIT_S = 600.0
+WALL_LIMIT_S = 780.0
 FAULT_AFTER_S = 200.0  # vehicle seconds after the missions start: mid-strike (the plan's ETA ~600 s)
 FAULT_THRUST_N = 4.0
 #: the k (achievable / nominal top speed) such a loss may honestly be found with: at most the
@@ -45,7 +45,12 @@ FAULT_THRUST_N = 4.0
 #: below FW_AIRSPD_MIN / FW_AIRSPD_MAX = 10 / 20 (PX4's TECS gives up height, not airspeed, in an
 #: underspeed); +- 0.05 for the estimate's spread and the ~ in those speeds. Measured: 0.515 +- 0.007
 K_RANGE = (10.0 / 20.0 - 0.05, (FAULT_THRUST_N / 12.0) ** 0.5 + 0.05)
-END_WAIT_S = 150.0  # wall, after the GCS ends: each vehicle flies home and lands (or holds there)
+#: after the GCS ends, each vehicle flies home (up to ~5.5 km from the target at 10-20 m/s) and lands
+#: (or holds there): budgeted in each vehicle's own time (its time_boot_ms), as PX4's clock runs
+#: slower than SPEED_FACTOR x wall time on a loaded machine (150 s of wall time once ran out with
+#: one vehicle still on its way), within a wall-time cap
+END_WAIT_VEHICLE_S = 700.0
+END_WAIT_WALL_S = 330.0
 NEAR_BASE_KM = 0.3  # a landing ends on the runway at its base
 
 
@@ -93,29 +98,41 @@ def arrivals(tracks, scenario, zero_boot_s: dict[int, float]) -> dict[int, float
     return out
 
 
-def wait_end(port: int, scenario, missions: dict) -> dict[int, str]:
+def wait_end(port: int, scenario, missions: dict) -> tuple[dict[int, str], dict[int, str]]:
     """Listen where the vehicles send (the GCS has ended) until each has ended: "landed"
     (disarmed on the ground at its base), "holding" (AUTO.LOITER: PX4 holds above its landing
     point when the landing aborts) or "loitering" (flying the NAV_LOITER_UNLIM that ends the
-    mission the GCS gave it last: the border region, for a vehicle a re-plan dropped).
-    ``missions``: the report's, by vehicle id. How each ended."""
+    mission the GCS gave it last: the border region, for a vehicle a re-plan dropped), or until
+    :data:`END_WAIT_VEHICLE_S` of its own time has passed (or :data:`END_WAIT_WALL_S` of wall
+    time). ``missions``: the report's, by vehicle id. How each ended, and what each that did not
+    was last seen doing."""
     bases = {v.sysid: np.asarray(v.base_km) for v in scenario.vehicles}
     loiters = {v.sysid: {int(row[0]) for row in missions.get(str(v.id), ())
                          if row[2] == mavutil.mavlink.MAV_CMD_NAV_LOITER_UNLIM} for v in scenario.vehicles}
     link = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", dialect="ardupilotmega")
-    ended, seen, deadline = {}, {s: {} for s in bases}, time.monotonic() + END_WAIT_S
+    ended, seen, boot0 = {}, {s: {} for s in bases}, {}
+    wall_deadline = time.monotonic() + END_WAIT_WALL_S
+
+    def waiting() -> bool:  # someone has not ended and has time left on its own clock
+        return any(s not in ended and (s not in boot0 or _boot_s(seen[s]) - boot0[s] < END_WAIT_VEHICLE_S)
+                   for s in bases)
+
     try:
-        while set(ended) != set(bases) and time.monotonic() < deadline:
+        while waiting() and time.monotonic() < wall_deadline:
             msg = link.recv_match(type=["HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_CURRENT"], blocking=True,
                                   timeout=1.0)
             s = None if msg is None else msg.get_srcSystem()
             if s in bases and s not in ended:
                 seen[s][msg.get_type()] = msg
+                if msg.get_type() == "GLOBAL_POSITION_INT":
+                    boot0.setdefault(s, _boot_s(seen[s]))
                 if (how := _ended(seen[s], bases[s], loiters[s], scenario.origin)) is not None:
                     ended[s] = how
     finally:
         link.close()
-    return ended
+    last = {s: _doing(seen[s], bases[s], scenario.origin, _boot_s(seen[s]) - boot0.get(s, 0.0))
+            for s in bases if s not in ended}
+    return ended, last
 
 
 def _ended(seen: dict, base_km, loiter_seqs, origin) -> str | None:
@@ -132,6 +149,22 @@ def _ended(seen: dict, base_km, loiter_seqs, origin) -> str | None:
     if armed and mode == FlightMode.AUTO and current is not None and current.seq in loiter_seqs:
         return "loitering"
     return None
+
+
+def _boot_s(seen: dict) -> float:
+    pos = seen.get("GLOBAL_POSITION_INT")
+    return 0.0 if pos is None else pos.time_boot_ms / 1000.0
+
+
+def _doing(seen: dict, base_km, origin, waited_s: float) -> str:
+    """What a vehicle that has not ended was last seen doing (for the failure message)."""
+    hb, pos, current = (seen.get(k) for k in ("HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_CURRENT"))
+    if hb is None or pos is None:
+        return f"heartbeat {hb is not None}, position {pos is not None}"
+    xy = geodetic_to_enu_km(origin, pos.lat * 1e-7, pos.lon * 1e-7)
+    return (f"mode {PX4_PLANE.mode_of(hb.custom_mode)}, armed {bool(hb.base_mode & 128)}, "
+            f"{np.hypot(*(xy - base_km)):.2f} km from base at {pos.relative_alt / 1000:.0f} m, "
+            f"item {None if current is None else current.seq}, after {waited_s:.0f} s of its time")
 
 
 @pytest.mark.timeout(WALL_LIMIT_S)
@@ -156,7 +189,9 @@ def test_px4_sitl_flies_the_strike_and_lands(tmp_path):
         assert gcs.wait(timeout=420) == 0, out.tail(40)
         out.reader.join(timeout=5)
         rep = json.loads(report.read_text())
-        ended = wait_end(port, scenario, rep["missions"])
+        end_t0 = time.monotonic()
+        ended, unended = wait_end(port, scenario, rep["missions"])
+        end_wall_s = time.monotonic() - end_t0
     finally:
         if gcs.poll() is None:
             gcs.kill()
@@ -179,9 +214,9 @@ def test_px4_sitl_flies_the_strike_and_lands(tmp_path):
     assert sorted(flown) == arrived and len(arrived) >= 2, (flown, arrived)
     spread = max(flown.values()) - min(flown.values())
     moves = [e["text"] for e in rep["events"] if "arrival moved" in e["text"]]
-    print(f"PX4 SITL: arrivals {flown} (from the tracks), spread {spread:.2f} s, ended {ended}, wall {wall_s:.0f} s, "
+    print(f"PX4 SITL: arrivals {flown} (from the tracks), spread {spread:.2f} s, ended {ended} ({end_wall_s:.0f} s after the GCS), wall {wall_s:.0f} s, "
           f"{len(moves)} arrival moves logged ({sum('ahead' in t for t in moves)} earlier)")
-    assert sorted(ended) == sorted(v.sysid for v in scenario.vehicles), ended
+    assert sorted(ended) == sorted(v.sysid for v in scenario.vehicles), (ended, unended)
     assert wall_s < WALL_LIMIT_S, wall_s
     plans = [(p["reason"], p.get("t_s"), p.get("eta_s")) for p in rep["plans"]]
     assert spread < 2.0, (flown, plans, text[-4000:])
