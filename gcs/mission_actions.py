@@ -22,8 +22,8 @@ from gcs.autopilot import FlightMode
 from gcs.listeners import News
 from planner.rendezvous import PlanReason
 
-__all__ = ["UploadPurpose", "UploadMissions", "StartBy", "start_by", "join_by", "completes_on_upload", "StartMissions", "ChangeSpeed", "SetSpeedup", "Announce", "Finish",
-           "Action", "UploadsDone", "MissionsStarted", "SpeedChanged", "Outcome", "ReplanRequest"]
+__all__ = ["UploadPurpose", "UploadMissions", "StartBy", "start_by", "join_by", "completes_on_upload", "StartMissions",
+           "ChangeSpeed", "SetSpeedup", "Announce", "Finish", "Action", "UploadsDone", "MissionsStarted", "SpeedChanged", "Outcome", "ReplanRequest"]
 
 
 class UploadPurpose(enum.Enum):

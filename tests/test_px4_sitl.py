@@ -214,7 +214,8 @@ def test_px4_sitl_flies_the_strike_and_lands(tmp_path):
     assert sorted(flown) == arrived and len(arrived) >= 2, (flown, arrived)
     spread = max(flown.values()) - min(flown.values())
     moves = [e["text"] for e in rep["events"] if "arrival moved" in e["text"]]
-    print(f"PX4 SITL: arrivals {flown} (from the tracks), spread {spread:.2f} s, ended {ended} ({end_wall_s:.0f} s after the GCS), wall {wall_s:.0f} s, "
+    print(f"PX4 SITL: arrivals {flown} (from the tracks), spread {spread:.2f} s, ended {ended} "
+          f"({end_wall_s:.0f} s after the GCS), wall {wall_s:.0f} s, "
           f"{len(moves)} arrival moves logged ({sum('ahead' in t for t in moves)} earlier)")
     assert sorted(ended) == sorted(v.sysid for v in scenario.vehicles), (ended, unended)
     assert wall_s < WALL_LIMIT_S, wall_s
