@@ -23,7 +23,8 @@ from gcs.listeners import News
 from planner.rendezvous import PlanReason
 
 __all__ = ["UploadPurpose", "UploadMissions", "StartBy", "start_by", "join_by", "completes_on_upload", "StartMissions",
-           "ChangeSpeed", "SetSpeedup", "Announce", "Finish", "Action", "UploadsDone", "MissionsStarted", "SpeedChanged", "Outcome", "ReplanRequest"]
+           "ChangeSpeed", "SetSpeedup", "Announce", "Finish", "Action", "UploadsDone", "MissionsStarted", "SpeedChanged",
+           "Outcome", "ReplanRequest"]
 
 
 class UploadPurpose(enum.Enum):
