@@ -141,6 +141,7 @@ class MissionCore:
                 self._check_phase_end(snap)  # the grace for the lost may be over
             self._sample_tracks(snap)
             self._drain_requests(snap, now)
+            self.handover.poll(snap, now)
             self.survey.poll(snap, now)
             if now - self._last_control_s >= self.config.control_period_s:
                 self._last_control_s = now

@@ -16,6 +16,10 @@ What comes back:
   (:func:`gcs.mission_actions.start_by`). A strike re-plan's upload ends the fault's latency.
 - :class:`~gcs.mission_actions.MissionsStarted`: a start a vehicle did not answer is asked again,
   up to ``upload_attempts``; the initial missions not started on every vehicle end the mission.
+  A vehicle begun by a set-current alone whose mission is then reported not active (within
+  :data:`START_WATCH_S`: it completed the mission on taking it, its index past the new
+  mission's end, and flies RTL -- an index report lost on the way hid that) is set, then
+  started (:meth:`MissionHandover.poll`).
 
 Part of :class:`gcs.mission_core.MissionCore` (it records, announces and finishes through it);
 sans-I/O like it.
@@ -36,9 +40,12 @@ from planner.rendezvous import PlanReason
 if TYPE_CHECKING:
     from gcs.mission_core import MissionCore
 
-__all__ = ["FIRST_WP_SEQ", "MissionHandover"]
+__all__ = ["FIRST_WP_SEQ", "START_WATCH_S", "MissionHandover"]
 
 FIRST_WP_SEQ = 1  # strike missions: a DO_CHANGE_SPEED first, then the waypoints
+#: GCS seconds after a set-current began a new mission in which its mission reported not active
+#: is taken for one completed on acceptance (not an operator's later mode change)
+START_WATCH_S = 3.0
 
 
 class MissionHandover:
@@ -46,6 +53,7 @@ class MissionHandover:
         self.core = core
         self.in_flight = 0  # uploads asked for and not done
         self._begun_early: dict[int, set] = {}  # id of an UploadMissions -> the vehicles begun before it was done
+        self._watched: dict[int, tuple[float, int]] = {}  # sysid -> (GCS time until, plan seq): begun by a set-current
 
     def upload(self, missions: dict, purpose: act.UploadPurpose, reason: PlanReason | None = None,
                first: bool = False) -> None:
@@ -200,6 +208,27 @@ class MissionHandover:
             elif ev.request.attempt == 1:
                 core.say("missions uploaded, verified and started", 0.0)
         core.faults.plan_speeds_commanded(ev.request.sysids, snap, 0.0 if ev.request.mission_zero else None)
+        for sysid, by in ev.request.starts:
+            if by is act.StartBy.SET_CURRENT and sysid not in ev.failed:
+                self._watched[sysid] = (now + START_WATCH_S, ev.request.seq_of(sysid))
+
+    def poll(self, snap: FleetSnapshot, now: float) -> None:
+        """A vehicle begun by a set-current alone whose mission is reported not active (its
+        MISSION_CURRENT, after the set-current's): it completed the mission on acceptance and
+        flies RTL, where a set-current leaves it: set it again (at the item it joins now), then
+        start it."""
+        core = self.core
+        for sysid, (until, seq) in list(self._watched.items()):
+            s = snap.get(core.by_sysid[sysid].id)
+            if now > until or s is None:
+                self._watched.pop(sysid)
+            elif s.mission_active is False:
+                self._watched.pop(sysid)
+                joins = self.join_seq_now(sysid, snap)
+                at = seq if joins is None else joins
+                core.say(f"UAV{core.by_sysid[sysid].id} does not fly the mission it took (completed on acceptance, "
+                         f"{'mode ' + s.mode.value if s.mode is not None else 'mode unknown'}): started at item {at}")
+                core.emit(act.StartMissions(((sysid, act.StartBy.SET_CURRENT_AND_START),), at=((sysid, at),)))
 
 
 def _items(missions, sysid: int) -> int | None:

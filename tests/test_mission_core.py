@@ -663,6 +663,37 @@ def test_a_vehicle_that_completes_its_mission_on_taking_a_shorter_one_is_started
     assert core.handover.starts(up.missions, switches, all_of_them=False, missions=up.missions) == ()
 
 
+def test_a_vehicle_begun_by_a_set_current_that_then_reports_its_mission_not_active_is_started():
+    """Its index report lost, a vehicle's completing of the mission it took (RTL) was not
+    foreseen: it was begun by a set-current alone, and its MISSION_CURRENT then says its mission
+    is not active. Within START_WATCH_S it is set and started; later (an operator's mode change)
+    it is left alone, as is one whose mission is active."""
+    from gcs.autopilot import FlightMode
+    from gcs.mission_handover import START_WATCH_S
+
+    core, fleet, up = started_core()
+    snap = fleet.snap(1.0)
+    flying = {vid: dataclasses.replace(v, mode=FlightMode.AUTO, keeps_index_on_upload=True, mission_active=True)
+              for vid, v in snap.vehicles.items()}
+    s1, s2, s3 = sorted(up.missions)
+    req = act.StartMissions(((s1, act.StartBy.SET_CURRENT), (s2, act.StartBy.SET_CURRENT),
+                             (s3, act.StartBy.SET_CURRENT)), at=((s1, 3), (s2, 1), (s3, 2)))
+    core.handle(act.MissionsStarted(req), FleetSnapshot(1.0, flying), 1.0)
+    rtl = dict(flying)
+    for s in (s1, s2):
+        vid = core.by_sysid[s].id
+        rtl[vid] = dataclasses.replace(flying[vid], mode=FlightMode.RTL, mission_active=False)
+    out = core.poll(FleetSnapshot(1.5, rtl), 1.5)
+    restarts = of(out, act.StartMissions)
+    assert [(r.starts, r.seq_of(r.sysids[0]) >= 1) for r in restarts] == [
+        (((s1, act.StartBy.SET_CURRENT_AND_START),), True), (((s2, act.StartBy.SET_CURRENT_AND_START),), True)]
+    assert not of(core.poll(FleetSnapshot(1.6, rtl), 1.6), act.StartMissions)  # once each
+    # after the watch: an operator's RTL is not undone
+    core.handle(act.MissionsStarted(req), FleetSnapshot(2.0, flying), 2.0)
+    assert not of(core.poll(FleetSnapshot(2.0 + START_WATCH_S + 0.1, rtl), 2.0 + START_WATCH_S + 0.1),
+                  act.StartMissions)
+
+
 def test_a_fault_no_vehicle_reports_is_detected_from_its_telemetry_and_replanned():
     """UAV1 flies its plan speed; at t = 100 s its achievable airspeed falls to 0.545 v_max with
     nothing announced: the flight data alone make the same fault re-plan a reported fault does."""
