@@ -20,8 +20,11 @@ MISSION_CURRENT (several items at once) and an arrival told so dated by the trac
 with their own time (gcs/telemetry.py, gcs/mission_core.py), a lost set-current re-sent at the
 item the vehicle joins by then, one round-trip estimate per vehicle for all its transfers, the
 team's time back from a v_max member's over-estimated turns, overlays that floating point cannot
-break (planner/overlay.py), and a lost fault report found by the fault detector and planned for
-from where the vehicles are.
+break (planner/overlay.py), a lost fault report found by the fault detector and planned for
+from where the vehicles are, a vehicle that completes the shorter mission it takes (ArduPilot keeps
+its index) set and started again (gcs/mission_actions.py, gcs/mission_handover.py), and an arrival
+seen before any position past the target, or whose stamp was lost, dated by the track flown on
+(gcs/arrival.py).
 """
 
 from __future__ import annotations
@@ -43,8 +46,9 @@ from planner.scenario import load_scenario
 from udp_relay import LossyRelay
 
 SURVEY_SPEEDUP = 1000.0  # the demo's
-#: measured 0.003-0.51 s over 10 runs (before: up to 5.4 s, from a lost arrival report dated late, a late
-#: set-current, a v_max member early alone); see docs/reliability.md
+#: measured 0.001-0.05 s over 12 runs with other loss seeds (before: 1.03-2.15 s in 3 of 9, from arrivals
+#: dated by a last track sample or a lost stamp; earlier up to 5.4 s, from a lost arrival report dated late,
+#: a late set-current, a v_max member early alone); see docs/reliability.md
 SPREAD_MAX_S = 1.0
 
 
