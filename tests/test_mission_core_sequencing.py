@@ -103,20 +103,26 @@ def back_from_target(waypoints_km, d_km):
     return tuple(wp[-1])
 
 
-def test_after_the_first_arrival_t_s_stays_and_the_report_holds_arrival_against_plan():
+def arrived_then_slowed():
+    """UAV1 at the target 0.3 s after T_S, then UAV2 loses speed (150 m/s) with UAV2 and UAV3 where
+    they can still make their slots: 39 s and 89 s out at 130 m/s. (scenario, core, fleet, T_S,
+    the poll's output after the fault)."""
     scenario, core, fleet, _ = started()
     on_course(core, fleet, 300.0)
     core.poll(fleet.snap(5.0), 5.0)
     t_s = core.strike.arrival_t_s
     _arrive(core, fleet, 1, t_s + 0.3, 20.0)
     assert core.members[1].phase == Phase.ARRIVED
-    # UAV2 loses speed after UAV1 is at the target: the re-plan keeps T_S (the sequence's start is
-    # history). UAV2 and UAV3 are where they can still make their slots: 39 s and 89 s out at 130 m/s
     fleet.t_s = t_s + 1.0
     for vid, left_s in ((2, 39.0), (3, 89.0)):
         fleet.pos[vid] = back_from_target(core.members[vid].waypoints_km, left_s * 0.130)
     core.handle(fleet.fault(2, 150.0, now=21.0), fleet.snap(21.0), 21.0)
-    out = core.poll(fleet.snap(21.05), 21.05)
+    return scenario, core, fleet, t_s, core.poll(fleet.snap(21.05), 21.05)
+
+
+def test_after_the_first_arrival_t_s_stays_and_the_report_holds_arrival_against_plan():
+    # UAV2 loses speed after UAV1 is at the target: the re-plan keeps T_S (the sequence's start is history)
+    scenario, core, fleet, t_s, out = arrived_then_slowed()
     (made,) = news(out, PlanMade)
     assert made.plan.arrival_t_s == pytest.approx(t_s, abs=1e-9)
     free = RendezvousPlanner(scenario).plan(list(made.plan.situation), t_s=made.plan.t_s)

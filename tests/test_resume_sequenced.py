@@ -22,20 +22,11 @@ from gcs.report import MissionRecord
 from gcs.resume import item_of_row
 from planner.rendezvous import PlanReason, RendezvousPlanner
 from test_mission_core import news, of
-from test_mission_core_sequencing import DELTA, _arrive, back_from_target, on_course, started
+from test_mission_core_sequencing import DELTA, arrived_then_slowed
 
 
 def interrupted_after_an_anchored_replan():
-    scenario, core, fleet, _ = started()
-    on_course(core, fleet, 300.0)
-    core.poll(fleet.snap(5.0), 5.0)
-    t_s = core.strike.arrival_t_s
-    _arrive(core, fleet, 1, t_s + 0.3, 20.0)
-    fleet.t_s = t_s + 1.0
-    for vid, left_s in ((2, 39.0), (3, 89.0)):
-        fleet.pos[vid] = back_from_target(core.members[vid].waypoints_km, left_s * 0.130)
-    core.handle(fleet.fault(2, 150.0, now=21.0), fleet.snap(21.0), 21.0)
-    out = core.poll(fleet.snap(21.05), 21.05)
+    scenario, core, fleet, t_s, out = arrived_then_slowed()
     (made,) = news(out, PlanMade)
     assert made.plan.arrival_t_s == pytest.approx(t_s, abs=1e-9)  # T_S kept (tests/test_mission_core_sequencing)
     (up,) = of(out, act.UploadMissions)
