@@ -18,7 +18,7 @@ import sys
 
 from gcs.errors import UsageError
 
-__all__ = ["COMMANDS", "build_parser", "finite_float", "main"]
+__all__ = ["COMMANDS", "UsageParser", "build_parser", "finite_float", "main"]
 
 COMMANDS = {
     "demo": "fly the whole scenario: simulated vehicles, GCS and viewer in one process",
@@ -33,7 +33,9 @@ COMMANDS = {
 }
 
 
-class _Parser(argparse.ArgumentParser):
+class UsageParser(argparse.ArgumentParser):
+    """An argument parser whose errors are a :class:`UsageError` naming the program (one line, exit 2)."""
+
     def error(self, message: str):  # one clear line, exit 2
         raise UsageError(f"{self.prog}: {message}")
 
@@ -56,8 +58,8 @@ def _finite_floats(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="uavcoord", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    parser = UsageParser(prog="uavcoord", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=UsageParser)
     sub.required = True
     for name, help_text in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)

@@ -518,11 +518,6 @@ def _share(client) -> None:
         client.upload_file(__file__)
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, exit 2
-        raise UsageError(f"{self.prog}: {message}")
-
-
 def _seed_range(text: str) -> range:
     try:
         lo, hi = (int(x) for x in text.split(":"))
@@ -547,7 +542,9 @@ def _at_least(low: int):
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="search_layout", description=__doc__.splitlines()[0],
+    from gcs.cli import UsageParser  # the CLI's: errors as one line, exit 2
+
+    ap = UsageParser(prog="search_layout", description=__doc__.splitlines()[0],
                  epilog="The scan, the climb and the final check run on one Dask cluster: a LocalCluster "
                         "of --workers single-threaded processes on 127.0.0.1, or --scheduler; --workers 0 "
                         "runs them in this process, one after another. Results do not depend on where they "
