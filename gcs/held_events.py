@@ -60,10 +60,11 @@ class HeldEvents:
         ``stamped=False`` for an event class that has that field) and ``position``."""
         stamped = self.time_boot_s is not None
         t = self.time_boot_s if stamped else latest_time_boot_s
-        unstamped = {} if stamped else {"stamped": False}
-        out = [cls(**fields, time_boot_s=t, position=position,
-                   **({} if "stamped" not in getattr(cls, "__dataclass_fields__", {}) else unstamped))
-               for cls, fields in self.events]
+
+        def says_unstamped(cls) -> dict:
+            return {} if stamped or "stamped" not in getattr(cls, "__dataclass_fields__", {}) else {"stamped": False}
+
+        out = [cls(**fields, time_boot_s=t, position=position, **says_unstamped(cls)) for cls, fields in self.events]
         self.events = []
         self.time_boot_s = None
         return out

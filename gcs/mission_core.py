@@ -240,12 +240,10 @@ class MissionCore:
         track = self.tracks[m.id]
         if s.position_km is not None and s.sample_t_s is not None and (not track or s.sample_t_s > track[-1][0]):
             track = [*track, (s.sample_t_s, *s.position_km)]  # its latest position, between track samples
-        if ev.inferred:
-            passed = passing_time_s(track, m.waypoints_km[-1], t_s)
-            return t_s if passed is None else min(passed, t_s)
-        until = s.mission_time_s
-        passed = passing_time_s(track, m.waypoints_km[-1], t_s if until is None else max(until, t_s))
-        return t_s if passed is None else max(passed, t_s)
+        now_s = s.mission_time_s
+        until, bound = (t_s, min) if ev.inferred else (t_s if now_s is None else max(now_s, t_s), max)
+        passed = passing_time_s(track, m.waypoints_km[-1], until)
+        return t_s if passed is None else bound(passed, t_s)
 
     def _on_limits(self, m: Member, ev: LimitsChanged, snap: FleetSnapshot, now: float) -> None:
         self.faults.on_limits(m, ev, snap, now)
