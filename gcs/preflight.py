@@ -17,6 +17,13 @@ MAV_CMD_MISSION_START; ready when it circles at the altitude:
 :func:`next_step` is the decision, pure; :func:`prepare` performs it on a
 :class:`gcs.vehicle_client.GcsClient`, saying each step, and raises :class:`PreflightError` with
 one line when a vehicle refuses a step (or does not answer it) or does not get there in time.
+
+An autopilot may disarm again on the ground after it took the start (PX4 disarms a vehicle that
+has not taken off within ``COM_DISARM_PRFLT`` s of arming; an operator may disarm it): a
+vehicle seen disarmed on the ground :data:`DISARMED_GRACE_S` after its start was taken is taken
+through the sequence again from the step it needs. What a vehicle says meanwhile (STATUSTEXT) is
+heard: a warning or worse is said once per text ("Preflight Fail: ..."), and the line of a
+vehicle that does not get ready ends with the last of its texts.
 """
 
 from __future__ import annotations
@@ -24,18 +31,24 @@ from __future__ import annotations
 import asyncio
 import enum
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs import mission_items as mi
+from gcs.telemetry_events import StatusText
 from gcs.vehicle_telemetry import VehicleTelemetry
 
 __all__ = ["Step", "PreflightError", "Target", "next_step", "prepare"]
 
 AIRBORNE_FRACTION = 0.8  # of the target altitude: high enough to start the strike from
 ARM_RETRY_S = 1.0  # wall, between arm (or arming start) attempts while the pre-arm checks fail
+#: wall s after a taken arming or start within which a vehicle may still show disarmed (its
+#: HEARTBEAT has not told the arming yet); later, disarmed on the ground is a vehicle that disarmed again
+DISARMED_GRACE_S = 3.0
+TEXTS_KEPT = 3  # of a vehicle's latest STATUSTEXTs, for the line of one that does not get ready
 TAKEOFF_LOITER_SEQ = 1  # plan seq of the loiter item of the take-off mission
 POLL_S = 0.1
 
@@ -78,17 +91,51 @@ def next_step(tel: VehicleTelemetry, altitude_rel_m: float, *, takeoff_started: 
 class _Progress:
     took_off: bool = False
     uploaded: bool = False
-    said: set = field(default_factory=set)  # steps already said
+    took_off_at_s: float | None = None  # clock of the taken start
+    armed_at_s: float | None = None  # clock of the last taken arming
+    said: set = field(default_factory=set)  # steps (and warning texts) already said
     last_refusal: int | None = None  # the MAV_RESULT of the last arming attempt not taken
+    texts: deque = field(default_factory=lambda: deque(maxlen=TEXTS_KEPT))  # the vehicle's latest STATUSTEXTs
+
+    def heard(self, ev, target: Target, say) -> None:
+        """A telemetry event: the target's STATUSTEXT kept, a warning (or worse) said once."""
+        if not isinstance(ev, StatusText) or ev.sysid != target.sysid or not ev.text:
+            return
+        self.texts.append(ev.text)
+        if ev.severity <= mavlink.MAV_SEVERITY_WARNING and ("text", ev.text) not in self.said:
+            self.said.add(("text", ev.text))
+            say(f"UAV{target.vehicle_id} says: {ev.text}")
+
+    def disarmed_again(self, tel: VehicleTelemetry, now: float) -> bool:
+        """Its start was taken, yet it is disarmed on the ground past the grace."""
+        return (self.took_off and self.took_off_at_s is not None and now - self.took_off_at_s > DISARMED_GRACE_S
+                and tel.armed is False)
 
 
 async def prepare(client, target: Target, *, origin, loiter_radius_m: float, timeout_s: float,
                   say: Callable[[str], None], clock: Callable[[], float] = time.monotonic) -> bool:
     """Take one vehicle through the pre-flight; True if it had to take off."""
-    deadline = clock() + timeout_s
     p = _Progress()
+    remove = client.add_listener(lambda ev: p.heard(ev, target, say))
+    try:
+        return await _prepare(client, target, p, origin=origin, loiter_radius_m=loiter_radius_m,
+                              timeout_s=timeout_s, say=say, clock=clock)
+    finally:
+        remove()
+
+
+async def _prepare(client, target: Target, p: _Progress, *, origin, loiter_radius_m: float, timeout_s: float,
+                   say: Callable[[str], None], clock: Callable[[], float]) -> bool:
+    deadline = clock() + timeout_s
     while True:
-        step = next_step(client.state(target.sysid), target.altitude_rel_m, takeoff_started=p.took_off)
+        tel = client.state(target.sysid)
+        step = next_step(tel, target.altitude_rel_m, takeoff_started=p.took_off)
+        if step == Step.CLIMB and p.disarmed_again(tel, clock()):
+            p.took_off = False
+            say(f"UAV{target.vehicle_id} disarmed on the ground after its take-off start: taking it off again")
+            step = next_step(tel, target.altitude_rel_m, takeoff_started=False)
+        if step == Step.ARM and p.armed_at_s is not None and clock() - p.armed_at_s <= DISARMED_GRACE_S:
+            step = Step.TAKE_OFF  # armed: its HEARTBEAT has not said so yet
         if step == Step.READY:
             if p.took_off:
                 say(f"UAV{target.vehicle_id} airborne: circling its base at "
@@ -96,14 +143,16 @@ async def prepare(client, target: Target, *, origin, loiter_radius_m: float, tim
             return p.took_off
         if clock() > deadline:
             refused = "" if p.last_refusal is None else f", last answer {_result_name(p.last_refusal)}"
+            texts = "" if not p.texts else "; it said: " + " / ".join(repr(t) for t in p.texts)
             raise PreflightError(f"UAV{target.vehicle_id}: not ready after {timeout_s:.0f} s "
-                                 f"(step: {step.value}{refused})")
+                                 f"(step: {step.value}{refused}; {_seen(tel)}{texts})")
         if step not in p.said and step in (Step.WAIT_FIX, Step.CLIMB):
             p.said.add(step)
             say(f"UAV{target.vehicle_id}: {step.value}")
         if step == Step.ARM:
             if not await _taken(await _answered(client.arm(target.sysid, check=False), target, "arm"), target, p, say):
                 continue
+            p.armed_at_s = clock()
             say(f"UAV{target.vehicle_id} armed")
         elif step == Step.TAKE_OFF:
             if not p.uploaded:
@@ -115,7 +164,7 @@ async def prepare(client, target: Target, *, origin, loiter_radius_m: float, tim
                     continue
             elif result != mavlink.MAV_RESULT_ACCEPTED:
                 raise PreflightError(f"UAV{target.vehicle_id}: MAV_CMD_MISSION_START refused ({_result_name(result)})")
-            p.took_off = True
+            p.took_off, p.took_off_at_s = True, clock()
             say(f"UAV{target.vehicle_id} taking off to {target.altitude_rel_m:.0f} m")
         await asyncio.sleep(POLL_S)
 
@@ -130,6 +179,16 @@ async def _taken(result: int, target: Target, p: _Progress, say) -> bool:
         say(f"UAV{target.vehicle_id}: waiting for its pre-arm checks to pass")
     await asyncio.sleep(ARM_RETRY_S)
     return False
+
+
+def _seen(tel: VehicleTelemetry) -> str:
+    """Where a vehicle is and what it does, as its telemetry says (for the line of one not ready)."""
+    pos = tel.position
+    where = "no position" if pos is None else f"at {pos.relative_alt_m:.0f} m"
+    armed = {True: "armed", False: "disarmed", None: "arming unknown"}[tel.armed]
+    mode = "mode unknown" if tel.mode is None else tel.mode.value
+    item = "no mission item" if tel.mission_seq is None or tel.mission_seq < 0 else f"item {tel.mission_seq}"
+    return f"seen {where}, {armed}, {mode}, {item}"
 
 
 def _result_name(result: int | None) -> str:

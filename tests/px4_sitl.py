@@ -36,7 +36,7 @@ from arduplane_sitl import stop_fleet  # the same for any SITL process: terminat
 from gcs.endpoints import free_udp_port
 from planner.geodesy import enu_km_to_geodetic
 
-__all__ = ["px4_dir", "start_fleet", "stop_fleet", "THRUST_N"]
+__all__ = ["px4_dir", "start_fleet", "stop_fleet", "THRUST_N", "console_notes"]
 
 THRUST_N = 12.0  # SIH_T_MAX set at start
 FIRST_INSTANCE = 40  # instance numbers tried from here
@@ -112,3 +112,14 @@ def start_fleet(scenario, gcs_port: int, folder: Path, *, speed_factor: float = 
         log.close()
         instance += 1
     return procs
+
+
+def console_notes(folder: Path, lines: int = 12) -> str:
+    """The last warnings, errors and commander/navigator lines of each instance's console (its
+    ``px4.log`` in ``folder``), for the message of a failed test."""
+    out = []
+    for log in sorted(folder.glob("uav*/px4.log")):
+        kept = [line.rstrip() for line in log.read_text(errors="replace").splitlines()
+                if line.startswith(("WARN", "ERROR")) or "[commander]" in line or "[navigator]" in line]
+        out.append(f"-- {log.parent.name} --\n" + "\n".join(kept[-lines:]))
+    return "\n".join(out)

@@ -84,7 +84,8 @@ def test_mission_start_denied_is_one_line():
 
 def test_arming_refused_until_the_timeout_says_the_last_answer():
     exc, said = asyncio.run(preflight(ArmFailed, timeout_s=2.5))
-    assert one_line(exc) == "UAV1: not ready after 2 s (step: arm, last answer MAV_RESULT_FAILED)"
+    assert one_line(exc) == ("UAV1: not ready after 2 s (step: arm, last answer MAV_RESULT_FAILED; "
+                             "seen at 0 m, disarmed, manual, no mission item)")
     assert "UAV1: waiting for its pre-arm checks to pass" in said
 
 

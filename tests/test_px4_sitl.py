@@ -31,7 +31,7 @@ from gcs.autopilot import PX4_PLANE, FlightMode
 from gcs.endpoints import free_udp_port
 from planner.geodesy import geodetic_to_enu_km
 from planner.scenario import load_scenario
-from px4_sitl import px4_dir, start_fleet, stop_fleet
+from px4_sitl import console_notes, px4_dir, start_fleet, stop_fleet
 
 pytestmark = pytest.mark.skipif(px4_dir() is None, reason="UAVCOORD_PX4_DIR does not name a PX4 SITL folder")
 
@@ -181,12 +181,12 @@ def test_px4_sitl_flies_the_strike_and_lands(tmp_path):
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     out = RunOutput(gcs)
     try:
-        assert out.started.wait(timeout=240), out.tail(30)
+        assert out.started.wait(timeout=240), out.tail(30) + console_notes(tmp_path)
         r = subprocess.run([sys.executable, "-m", "gcs", "inject", "--vehicle", "1", "--listen",
                             f"udpin:127.0.0.1:{op_port}", "--after", str(FAULT_AFTER_S),
                             f"SIH_T_MAX={FAULT_THRUST_N:g}"], capture_output=True, text=True, timeout=180)
         assert r.returncode == 0, r.stdout + r.stderr
-        assert gcs.wait(timeout=420) == 0, out.tail(40)
+        assert gcs.wait(timeout=420) == 0, out.tail(40) + console_notes(tmp_path)
         out.reader.join(timeout=5)
         rep = json.loads(report.read_text())
         end_t0 = time.monotonic()
