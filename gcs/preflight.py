@@ -99,12 +99,13 @@ class _Progress:
 
     def heard(self, ev, target: Target, say) -> None:
         """A telemetry event: the target's STATUSTEXT kept, a warning (or worse) said once."""
-        if not isinstance(ev, StatusText) or ev.sysid != target.sysid or not ev.text:
+        text = ev.text.strip() if isinstance(ev, StatusText) and ev.sysid == target.sysid else ""
+        if not text:
             return
-        self.texts.append(ev.text)
-        if ev.severity <= mavlink.MAV_SEVERITY_WARNING and ("text", ev.text) not in self.said:
-            self.said.add(("text", ev.text))
-            say(f"UAV{target.vehicle_id} says: {ev.text}")
+        self.texts.append(text)
+        if ev.severity <= mavlink.MAV_SEVERITY_WARNING and ("text", text) not in self.said:
+            self.said.add(("text", text))
+            say(f"UAV{target.vehicle_id} says: {text}")
 
     def disarmed_again(self, tel: VehicleTelemetry, now: float) -> bool:
         """Its start was taken, yet it is disarmed on the ground past the grace."""

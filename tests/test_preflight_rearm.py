@@ -74,9 +74,10 @@ def text(severity: int, words: str, sysid: int = 1) -> StatusText:
 def test_warnings_are_said_once_and_the_latest_texts_kept():
     p, said = _Progress(), []
     for ev in (text(M.MAV_SEVERITY_CRITICAL, "Preflight Fail: Yaw estimate error"),
+               text(M.MAV_SEVERITY_INFO, "  "),
                text(M.MAV_SEVERITY_INFO, "Armed by mission start"),
                text(M.MAV_SEVERITY_CRITICAL, "Preflight Fail: Yaw estimate error"),
-               text(M.MAV_SEVERITY_WARNING, "Disarmed by auto preflight disarming"),
+               text(M.MAV_SEVERITY_WARNING, "Disarmed by auto preflight disarming\t"),  # PX4 ends texts with a tab
                text(M.MAV_SEVERITY_CRITICAL, "another vehicle's", sysid=2),
                "not a text"):
         p.heard(ev, TARGET, said.append)
