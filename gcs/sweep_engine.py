@@ -156,8 +156,11 @@ def dask_client(scheduler: str | None = None, workers: int | None = None, *, who
         n = workers or os.cpu_count() or 1
         # every task sent to a worker at once (no scheduler-side queue): no round trip between tasks
         with dask.config.set({"distributed.scheduler.worker-saturation": math.inf}):
+            # no dashboard; the scheduler's HTTP server (health routes) on a free port, not 8787
+            # (which another sweep's cluster may hold: a warning, and a port moved under the user)
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host=LOCAL_HOST,
-                                   dashboard_address=None)
+                                   dashboard_address=None,
+                                   scheduler_kwargs={"dashboard": False, "dashboard_address": f"{LOCAL_HOST}:0"})
         try:
             client = Client(cluster)
         except BaseException:
