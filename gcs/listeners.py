@@ -99,7 +99,7 @@ class StatusTick:
     speedup: float | None  # simulators' SIM_SPEEDUP as last set (None: unknown)
     paused: bool
     team: tuple[int, ...]
-    eta_s: float | None  # mission time the strike team flies to (None: no plan)
+    arrival_t_s: float | None  # mission time the strike team flies to arrive at (None: no plan)
     vehicles: tuple[VehicleStatus, ...]
 
 

@@ -253,7 +253,7 @@ class MissionViewer:
         self._mail.submit(self._vehicles.reset_trails)
 
     def set_status(self, *, mission_time_s: float, speedup: float, paused: bool, team: Sequence[int],
-                   eta_s: float | None, vehicles: Sequence[VehicleRow], phase: str = "strike",
+                   arrival_t_s: float | None, vehicles: Sequence[VehicleRow], phase: str = "strike",
                    swept: float | None = None) -> None:
         """Mission panel: clock, speed-up, pause state, the team of ``phase`` ("strike":
         with its ETA; "surveillance": with how much is swept, ``swept`` of the region or else
@@ -263,7 +263,7 @@ class MissionViewer:
         if bad is not None:
             raise ValueError(f"set_status: expected VehicleRow rows, got {type(bad).__name__}")
         self._mail.put_status(PanelStatus(float(mission_time_s), float(speedup), bool(paused),
-                                          tuple(int(t) for t in team), None if eta_s is None else float(eta_s),
+                                          tuple(int(t) for t in team), None if arrival_t_s is None else float(arrival_t_s),
                                           rows, str(phase), None if swept is None else float(swept)))
 
     def log_event(self, t_s: float, text: str) -> None:

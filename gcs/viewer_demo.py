@@ -52,7 +52,7 @@ def demo_feed(viewer: MissionViewer, scenario_name: str) -> Callable[[float], No
             rows.append(VehicleRow(v.id, "arrived" if s >= 1.0 else "en route", v.v_min_mps, None,
                                    v.v_min_mps, v.v_max_mps))
         viewer.update_vehicles(poses)
-        viewer.set_status(mission_time_s=t_s, speedup=DEMO_SPEEDUP, paused=False, team=ids, eta_s=None,
+        viewer.set_status(mission_time_s=t_s, speedup=DEMO_SPEEDUP, paused=False, team=ids, arrival_t_s=None,
                           vehicles=rows)
 
     return step

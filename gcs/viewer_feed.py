@@ -196,7 +196,7 @@ class ViewerFeed:
     def _show_status(self, tick: StatusTick) -> None:
         team = tick.team if self._phase == "strike" else self._phase_team or tick.team
         self.viewer.set_status(mission_time_s=tick.mission_time_s, speedup=tick.speedup or 0.0, paused=tick.paused,
-                               team=team, eta_s=tick.eta_s, phase=self._phase,
+                               team=team, arrival_t_s=tick.arrival_t_s, phase=self._phase,
                                vehicles=[vehicle_row(s, self._origin) for s in tick.vehicles],
                                swept=None if self._phase == "strike" else self._swept)
 

@@ -58,7 +58,7 @@ def status_markdown(s: PanelStatus) -> str:
     title = PHASE_TITLES.get(s.phase, s.phase.capitalize())
     second = f"**{title}** team {team}"
     if s.phase in ("", "strike"):
-        second += f" · **arrives at** t = {fmt(s.eta_s, '.1f', ' s')}"  # a clock time (the ETA is a duration)
+        second += f" · **arrives at** t = {fmt(s.arrival_t_s, '.1f', ' s')}"  # a clock time (the ETA is a duration)
     elif s.swept is not None:
         second += f" · **swept** {100.0 * s.swept:.0f} % of the region"
     else:

@@ -46,7 +46,7 @@ class PanelStatus(NamedTuple):
     speedup: float  # simulated seconds per wall second (0: unknown)
     paused: bool
     team: tuple[int, ...]
-    eta_s: float | None  # mission time the strike team flies to
+    arrival_t_s: float | None  # mission time the strike team flies to arrive at
     vehicles: tuple[VehicleRow, ...]
     phase: str = ""  # the mission phase whose team is shown ("strike", "surveillance", "ended")
     swept: float | None = None  # share of the border region swept (None: the mean of the rows' strips)

@@ -77,7 +77,7 @@ def _feed(viewer: MissionViewer) -> None:
     for step in range(5):
         viewer.update_vehicles({v.id: _state_along(v.id, 0.05 * step) for v in SC.vehicles})
         assert viewer.flush(10.0)  # each pose drawn: a trail of five points, whatever the load
-    viewer.set_status(mission_time_s=123.4, speedup=100.0, paused=False, team=IDS, eta_s=507.1,
+    viewer.set_status(mission_time_s=123.4, speedup=100.0, paused=False, team=IDS, arrival_t_s=507.1,
                       vehicles=[VehicleRow(i, "en route", speed_mps=126.0, cost=0.5072, v_min_mps=89.0,
                                            v_max_mps=220.0) for i in IDS])
     viewer.log_event(0.0, "healthy plan: team 1, 2, 3, ETA 507.1 s")
@@ -126,7 +126,7 @@ def test_viewer_rejects_bad_input_in_the_callers_thread():
     with pytest.raises(ValueError, match="finite"):
         v.update_vehicles({1: VehiclePose(math.nan, 0.0, 1000.0, 0.0)})
     with pytest.raises(ValueError, match="VehicleRow"):
-        v.set_status(mission_time_s=0.0, speedup=1.0, paused=False, team=[1], eta_s=None,
+        v.set_status(mission_time_s=0.0, speedup=1.0, paused=False, team=[1], arrival_t_s=None,
                      vehicles=[dict(id=1, state="strike")])
     with pytest.raises(ValueError, match="port"):
         MissionViewer(port=70000)

@@ -79,7 +79,7 @@ def panel():
     try:
         viewer.set_scene(area_km=SC.area_km, radars_km=SC.radars_km, radar_range_km=2.0, target_km=SC.target_km,
                          bases_km={v.id: v.base for v in SC.vehicles}, vehicle_ids=[v.id for v in SC.vehicles])
-        viewer.set_status(mission_time_s=50.0, speedup=10.0, paused=False, team=[1, 2, 3], eta_s=600.0,
+        viewer.set_status(mission_time_s=50.0, speedup=10.0, paused=False, team=[1, 2, 3], arrival_t_s=600.0,
                           vehicles=_rows())
         assert viewer.flush(10.0)
         with viewing(viewer.url, ["/radars/sites"], showing="Selected UAV 1", width=1400, height=1000) as browser:
@@ -124,7 +124,7 @@ def test_browser_selector_rejects_warns_and_says_no_change(panel):
     assert calls.get(timeout=10) == ("fault", 2, pytest.approx(0.3))  # 1.7 was never sent
     _wait_text(browser, "k * v_max = 66 m/s is below v_min 89 m/s")
     # the vehicle answers: v_max clamped at v_min, so the panel keeps what it sent
-    viewer.set_status(mission_time_s=60.0, speedup=10.0, paused=False, team=[1, 3], eta_s=600.0,
+    viewer.set_status(mission_time_s=60.0, speedup=10.0, paused=False, team=[1, 3], arrival_t_s=600.0,
                       vehicles=_rows(v_max_2=89.0))
     assert viewer.flush(10.0)
     _click(browser, "Inject fault")

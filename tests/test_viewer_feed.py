@@ -114,7 +114,7 @@ def test_feed_shows_the_fleet_status():
         rows = (VehicleStatus(1, Phase.STRIKE, 12.0, 30.0, 1000.0, 0.25, 131.5, 1.3829, 89.0, 220.0),
                 VehicleStatus(2, Phase.TRANSIT, 20.0, 10.0, 1100.0, None, None, None, 89.0, 92.4),
                 VehicleStatus(3, Phase.LOST, None, None, 1200.0, None, None, None, 89.0, 220.0))
-        feed(StatusTick(mission_time_s=321.5, speedup=None, paused=True, team=(1,), eta_s=610.2, vehicles=rows))
+        feed(StatusTick(mission_time_s=321.5, speedup=None, paused=True, team=(1,), arrival_t_s=610.2, vehicles=rows))
         assert viewer.flush(10.0)
         m1 = viewer.server.scene.get_handle_by_name("/vehicles/1/marker")
         np.testing.assert_allclose(m1.position, [12.0, 30.0, 1.0], atol=1e-6)
@@ -173,7 +173,7 @@ def test_feed_logs_events_and_the_end_and_never_raises_for_a_chart(caplog):
     viewer, feed, _ = _feed_viewer()
     try:
         feed(EventLogged(None, "discovered UAV1"))
-        feed(StatusTick(mission_time_s=42.0, speedup=10.0, paused=False, team=(), eta_s=None, vehicles=()))
+        feed(StatusTick(mission_time_s=42.0, speedup=10.0, paused=False, team=(), arrival_t_s=None, vehicles=()))
         sv = tuple(SurveyVehicle.from_spec(v) for v in SC.vehicles)
         chosen, _ = choose_team(SC.surveillance.polygon_km, sv, alpha=0.5)
         flat = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])  # no area: the cost chart cannot be made
