@@ -24,6 +24,7 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs import mission_actions as act
+from gcs.fault_watch import at_nominal
 from gcs.listeners import SurveyCoverage, SurveyPlanMade
 from gcs.phases import Phase
 from gcs.survey_ledger import CoverageLedger, route_of_items
@@ -257,7 +258,10 @@ class SurveyFlight:
         if sensor and self.ledger is not None and t_s is not None:
             self.ledger.sensor(m.id, t_s, new.sensor_range_m)
         if speed or sensor:
-            self.request(PlanReason.FAULT, m.id, now)
+            # every limit that changed came back to nominal: a repair (the fault watch logged one)
+            repaired = (not speed or at_nominal(new.v_max_mps, m.v_max_nominal_mps)) and \
+                (not sensor or at_nominal(new.sensor_range_m, m.sensor_nominal_m))
+            self.request(PlanReason.REPAIR if repaired else PlanReason.FAULT, m.id, now)
 
     def on_lost(self, m, was: Phase, now: float) -> None:
         if self.plan_in_force is not None and was == Phase.SURVEY:

@@ -281,3 +281,25 @@ def test_the_coverage_announced_for_the_view_is_the_region_less_the_flown_footpr
     # what they enclose is what the track left (the slivers thinner than a fifth of a range aside)
     assert left.symmetric_difference(rest).area < 0.01 * REGION.area
     assert left.area == pytest.approx(rest.area, rel=0.02)
+
+
+def test_a_sensor_repaired_in_the_survey_is_replanned_as_a_repair_with_it():
+    fl = Flight(MissionConfig(survey=True))
+    fl.half_way(1)
+    fl.sensor_fault(1, 0.5)
+    out = fl.until(lambda o: news(o, SurveyPlanMade), limit_s=5.0)
+    (up,) = of(out, act.UploadMissions)
+    fl.deliver(up)
+    t_end = fl.fleet.t_s + 20.0
+    while fl.fleet.t_s < t_end:  # flies on without it a while
+        fl.step()
+    out = fl.sensor_fault(1, 1.0)  # back to nominal
+    said = [n.text for n in news(out, EventLogged)]
+    assert any(t.startswith("REPAIR UAV1: sensor range back to") for t in said), said
+    out = fl.until(lambda o: news(o, SurveyPlanMade), limit_s=5.0)
+    (made,) = news(out, SurveyPlanMade)
+    rep = fl.core.record.surveillance["replans"][-1]
+    assert rep["reasons"] == [{"reason": "repair", "vehicle": 1}]
+    assert [r["reason"] for r in fl.core.record.surveillance["replans"][-2]["reasons"]] == ["fault"]
+    assert fl.core.members[1].sensor_m == pytest.approx(SC.vehicle(1).sensor_range_m)
+    _check_replan(fl, made, [1, 2])  # the planner's own choice with the repaired sensor
