@@ -135,9 +135,11 @@ def run_lockstep(scenario, args) -> int:
                         ("--gcs-port", args.gcs_port is not None)):
         if given:
             raise UsageError(f"{flag}: there is no MAVLink link with --lockstep (the vehicles are stepped in process)")
+    if args.silent_faults:
+        raise UsageError("--silent-faults: not with --lockstep (a silent fault is found from the VFR_HUD and "
+                         "ATTITUDE telemetry, which the lock-step run does not produce)")
     options = run_options(args, listen="udpin:127.0.0.1:0", survey_speedup=args.survey_speedup)
-    result = fly_lockstep(scenario, options.mission, LockstepOptions(speedup=args.speedup,
-                                                                     silent_faults=args.silent_faults))
+    result = fly_lockstep(scenario, options.mission, LockstepOptions(speedup=args.speedup))
     if not args.quiet:
         log = ConsoleLog(make_console())
         for news in result.news:

@@ -74,7 +74,6 @@ class LockstepOptions:
     loss_rate: float = 0.0  # messages lost each way (modelled: :mod:`gcs.lockstep_link`)
     seed: int = 0  # of the loss draws
     fast_dt_s: float | None = 0.25  # simulator step once the core asks for a speed-up (the surveillance)
-    silent_faults: bool = False  # the vehicles' faults change what they can fly without announcing it
 
     def __post_init__(self):
         for name in ("dt_s", "speedup", "t_max_s"):
@@ -102,10 +101,7 @@ class LockstepMission:
         self.scenario = scenario
         self.options = options or LockstepOptions()
         self.core = MissionCore(scenario, config or MissionConfig(), planner=planner, perf_clock=lambda: 0.0)
-        configs = sim_configs(scenario)
-        if self.options.silent_faults:
-            configs = [dataclasses.replace(c, silent_faults=True) for c in configs]
-        self.sim = Simulator(configs, gcs_address=None, lockstep=True, dt_s=self.options.dt_s,
+        self.sim = Simulator(sim_configs(scenario), gcs_address=None, lockstep=True, dt_s=self.options.dt_s,
                              telemetry_hz=0.0, faults=sim_faults(scenario), threats=sim_threats(scenario))
         self.watch = SimWatch(self.sim, scenario)
         self.link = LossyLink(self.options.loss_rate, seed=self.options.seed, upload_base_s=self.options.upload_s)

@@ -85,7 +85,7 @@ def test_lockstep_demo_with_surveillance_gives_the_same_report_twice(tmp_path):
         assert "-01-initial-t0s" in mine[0] and "-survey-" in mine[-1], mine
 
 
-@pytest.mark.parametrize("flag", [["--tlog", "x.tlog"], ["--signing"], ["--gcs-port", "14550"]])
+@pytest.mark.parametrize("flag", [["--tlog", "x.tlog"], ["--signing"], ["--gcs-port", "14550"], ["--silent-faults"]])
 def test_lockstep_refuses_what_needs_a_link(flag, tmp_path):
     r = subprocess.run([sys.executable, "-m", "gcs", "demo", "--lockstep", *flag], capture_output=True, text=True,
                        timeout=60, cwd=tmp_path)
