@@ -73,9 +73,11 @@ class Target:
     altitude_rel_m: float
 
 
-def next_step(tel: VehicleTelemetry, altitude_rel_m: float, *, takeoff_started: bool) -> Step:
+def next_step(tel: VehicleTelemetry, altitude_rel_m: float, *, takeoff_started: bool,
+              arm_taken: bool = False) -> Step:
     """What a vehicle needs next to circle its base at ``altitude_rel_m``. An autopilot whose
-    mission start arms it (its profile's ``start_arms``) is not armed first."""
+    mission start arms it (its profile's ``start_arms``) is not armed first; ``arm_taken``: an
+    arming it took that its HEARTBEAT may not have told yet (it counts as armed)."""
     pos = tel.position
     if pos is None or (pos.lat_deg == 0.0 and pos.lon_deg == 0.0):
         return Step.WAIT_FIX
@@ -84,14 +86,13 @@ def next_step(tel: VehicleTelemetry, altitude_rel_m: float, *, takeoff_started: 
         return Step.READY
     if takeoff_started:
         return Step.CLIMB
-    return Step.TAKE_OFF if tel.armed or tel.profile.start_arms else Step.ARM
+    return Step.TAKE_OFF if tel.armed or arm_taken or tel.profile.start_arms else Step.ARM
 
 
 @dataclass
 class _Progress:
-    took_off: bool = False
     uploaded: bool = False
-    took_off_at_s: float | None = None  # clock of the taken start
+    took_off_at_s: float | None = None  # clock of the taken start (None: not started, or to start again)
     armed_at_s: float | None = None  # clock of the last taken arming
     said: set = field(default_factory=set)  # steps (and warning texts) already said
     last_refusal: int | None = None  # the MAV_RESULT of the last arming attempt not taken
@@ -107,10 +108,17 @@ class _Progress:
             self.said.add(("text", text))
             say(f"UAV{target.vehicle_id} says: {text}")
 
+    @property
+    def took_off(self) -> bool:
+        return self.took_off_at_s is not None
+
     def disarmed_again(self, tel: VehicleTelemetry, now: float) -> bool:
         """Its start was taken, yet it is disarmed on the ground past the grace."""
-        return (self.took_off and self.took_off_at_s is not None and now - self.took_off_at_s > DISARMED_GRACE_S
-                and tel.armed is False)
+        return self.took_off and now - self.took_off_at_s > DISARMED_GRACE_S and tel.armed is False
+
+    def arm_taken(self, now: float) -> bool:
+        """An arming was taken within the grace (its HEARTBEAT may not say so yet)."""
+        return self.armed_at_s is not None and now - self.armed_at_s <= DISARMED_GRACE_S
 
 
 async def prepare(client, target: Target, *, origin, loiter_radius_m: float, timeout_s: float,
@@ -130,17 +138,13 @@ async def _prepare(client, target: Target, p: _Progress, *, origin, loiter_radiu
     deadline = clock() + timeout_s
     while True:
         tel = client.state(target.sysid)
-        step = next_step(tel, target.altitude_rel_m, takeoff_started=p.took_off)
-        if step == Step.CLIMB and p.disarmed_again(tel, clock()):
-            p.took_off = False
+        if p.disarmed_again(tel, clock()) and next_step(tel, target.altitude_rel_m, takeoff_started=True) == Step.CLIMB:
+            p.took_off_at_s = None
             say(f"UAV{target.vehicle_id} disarmed on the ground after its take-off start: taking it off again")
-            step = next_step(tel, target.altitude_rel_m, takeoff_started=False)
-        if step == Step.ARM and p.armed_at_s is not None and clock() - p.armed_at_s <= DISARMED_GRACE_S:
-            step = Step.TAKE_OFF  # armed: its HEARTBEAT has not said so yet
+        step = next_step(tel, target.altitude_rel_m, takeoff_started=p.took_off, arm_taken=p.arm_taken(clock()))
         if step == Step.READY:
             if p.took_off:
-                say(f"UAV{target.vehicle_id} airborne: circling its base at "
-                    f"{client.state(target.sysid).position.relative_alt_m:.0f} m")
+                say(f"UAV{target.vehicle_id} airborne: circling its base at {tel.position.relative_alt_m:.0f} m")
             return p.took_off
         if clock() > deadline:
             refused = "" if p.last_refusal is None else f", last answer {_result_name(p.last_refusal)}"
@@ -165,7 +169,7 @@ async def _prepare(client, target: Target, p: _Progress, *, origin, loiter_radiu
                     continue
             elif result != mavlink.MAV_RESULT_ACCEPTED:
                 raise PreflightError(f"UAV{target.vehicle_id}: MAV_CMD_MISSION_START refused ({_result_name(result)})")
-            p.took_off, p.took_off_at_s = True, clock()
+            p.took_off_at_s = clock()
             say(f"UAV{target.vehicle_id} taking off to {target.altitude_rel_m:.0f} m")
         await asyncio.sleep(POLL_S)
 
